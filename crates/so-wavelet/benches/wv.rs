@@ -10,6 +10,12 @@
 //! k plain sums back to back, printing the wall time of each per iteration: run it under
 //! `/usr/bin/time` (or `perf stat`) to get the CPU time, which a loaded machine disturbs far
 //! less than the wall time of a two-thread run (`WV_CPU_ITERS=0` gives the setup's share).
+//!
+//! `WV_RATIO_ROUNDS=k` skips criterion and times k rounds of one in-memory estimate and one
+//! plain sum back to back (the order alternating), printing each round's ratio and their
+//! median: the two timings of a round are taken within a second of each other, so a change
+//! in the host's load between criterion's two sample sets (up to a factor of 2 in wall time
+//! here between ten-minute windows) does not enter the ratio.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group};
 use so_wavelet::wv::{
@@ -138,7 +144,56 @@ criterion_group!(
     robust_and_covariance
 );
 
+/// The `WV_RATIO_ROUNDS` mode (see the module doc).
+fn paired_rounds(rounds: usize) {
+    let n = bench_n();
+    let x = series(n);
+    let levels = default_levels(n);
+    let mut acc = WvAccumulator::new(levels).unwrap();
+    let mut out = vec![0.0; levels];
+    let time = |f: &mut dyn FnMut()| {
+        let start = std::time::Instant::now();
+        f();
+        start.elapsed().as_secs_f64() * 1e3
+    };
+    // One untimed estimate sizes the buffers and faults in their pages.
+    wavelet_variance_into(&mut acc, &x, &mut out).unwrap();
+    let mut wv = || wavelet_variance_into(&mut acc, black_box(&x), &mut out).unwrap();
+    let mut ratios = Vec::with_capacity(rounds);
+    for round in 0..rounds {
+        let mut sum = || {
+            black_box(black_box(&x).iter().sum::<f64>());
+        };
+        let (t_wv, t_sum) = if round % 2 == 0 {
+            let a = time(&mut wv);
+            (a, time(&mut sum))
+        } else {
+            let b = time(&mut sum);
+            (time(&mut wv), b)
+        };
+        ratios.push(t_wv / t_sum);
+        println!(
+            "round {round}: wv {t_wv:.1} ms, plain_sum {t_sum:.1} ms, ratio {:.2}",
+            t_wv / t_sum
+        );
+    }
+    ratios.sort_by(f64::total_cmp);
+    if let (Some(lo), Some(hi)) = (ratios.first(), ratios.last()) {
+        println!(
+            "N = {n}, J = {levels}, {rounds} paired rounds: ratio median {:.2}, min {lo:.2}, max {hi:.2}",
+            ratios[ratios.len() / 2]
+        );
+    }
+}
+
 fn main() {
+    if let Some(rounds) = std::env::var("WV_RATIO_ROUNDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+    {
+        paired_rounds(rounds);
+        return;
+    }
     if let Some(iters) = std::env::var("WV_CPU_ITERS")
         .ok()
         .and_then(|s| s.parse().ok())
