@@ -290,7 +290,11 @@ pub struct GmwmFit {
     pub wic: f64,
     /// True when the best local solve met its convergence criterion.
     pub converged: bool,
-    /// Iterations of the best local solve (both steps for the efficient weighting).
+    /// Levenberg–Marquardt iterations (Jacobian evaluations) of all the local solves of both
+    /// estimation steps: every start, the seeded perturbations and the polishing solves. The
+    /// best point usually comes from a polishing solve that starts at a converged point and
+    /// takes no step, so that solve's own count (0 or a few) says nothing of the work done;
+    /// [`FitWarning::NotConverged`] gives the best solve's own count.
     pub iterations: usize,
     /// ‖∇_u Q‖_∞ at θ̂.
     pub gradient_norm: f64,
@@ -359,13 +363,21 @@ fn settings(config: &GmwmConfig) -> LmSettings {
     }
 }
 
-fn local(problem: &Problem<'_>, u0: &[f64], config: &GmwmConfig) -> Option<LmOutcome> {
-    minimize(
+/// One local solve from `u0`; its iterations are added to `spent`.
+fn local(
+    problem: &Problem<'_>,
+    u0: &[f64],
+    config: &GmwmConfig,
+    spent: &mut usize,
+) -> Option<LmOutcome> {
+    let outcome = minimize(
         u0,
         settings(config),
         |u| problem.residual(u),
         |u| problem.residual_and_jacobian(u),
-    )
+    );
+    *spent += outcome.as_ref().map_or(0, |o| o.iterations);
+    outcome
 }
 
 fn better(best: Option<Solved>, candidate: Option<LmOutcome>) -> Option<Solved> {
@@ -383,10 +395,15 @@ fn better(best: Option<Solved>, candidate: Option<LmOutcome>) -> Option<Solved> 
 }
 
 /// Multi-start: LM from each start, then `random_starts` seeded perturbations of the best.
-fn multistart(problem: &Problem<'_>, starts: &[Vec<f64>], config: &GmwmConfig) -> Option<Solved> {
+fn multistart(
+    problem: &Problem<'_>,
+    starts: &[Vec<f64>],
+    config: &GmwmConfig,
+    spent: &mut usize,
+) -> Option<Solved> {
     let mut best = None;
     for u0 in starts {
-        best = better(best, local(problem, u0, config));
+        best = better(best, local(problem, u0, config, spent));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     for _ in 0..config.random_starts {
@@ -397,7 +414,7 @@ fn multistart(problem: &Problem<'_>, starts: &[Vec<f64>], config: &GmwmConfig) -
             b.u.iter()
                 .map(|v| v + rng.random_range(-1.5..1.5))
                 .collect();
-        best = better(best, local(problem, &u0, config));
+        best = better(best, local(problem, &u0, config, spent));
     }
     best
 }
@@ -406,7 +423,13 @@ fn multistart(problem: &Problem<'_>, starts: &[Vec<f64>], config: &GmwmConfig) -
 /// solver from there (shapes and amplitudes jointly), repeated while Q decreases; the best
 /// point is kept. Without it, 29 of 200 Monte Carlo fits of QN+WN+RW+DR stopped with ω on its
 /// flat lower slope, Q up to 55 above the constrained minimum (docs/gmwm_monte_carlo.md).
-fn polish(problem: &Problem<'_>, mut best: Solved, floor: &[f64], config: &GmwmConfig) -> Solved {
+fn polish(
+    problem: &Problem<'_>,
+    mut best: Solved,
+    floor: &[f64],
+    config: &GmwmConfig,
+    spent: &mut usize,
+) -> Solved {
     for _ in 0..3 {
         let theta = problem.natural(&best.u);
         let Ok(exact) = exact_amplitudes(
@@ -420,7 +443,7 @@ fn polish(problem: &Problem<'_>, mut best: Solved, floor: &[f64], config: &GmwmC
         };
         let u0 = problem.par.to_unconstrained(&exact, floor);
         let before = best.outcome.objective;
-        let candidate = better(Some(best), local(problem, &u0, config));
+        let candidate = better(Some(best), local(problem, &u0, config, spent));
         best = candidate.expect("better keeps the incumbent");
         // Relative decrease below 1e−12: the amplitudes were already optimal.
         if best.outcome.objective >= before * (1.0 - 1e-12) {
@@ -471,9 +494,9 @@ pub fn fit(spec: &ModelSpec, moments: &WvMoments, config: &GmwmConfig) -> Result
         .iter()
         .map(|t| par.to_unconstrained(t, &floor))
         .collect();
-    let first = multistart(&problem, &starts, config).ok_or_else(no_start)?;
-    let first = polish(&problem, first, &floor, config);
-    let mut iterations = first.outcome.iterations;
+    let mut iterations = 0;
+    let first = multistart(&problem, &starts, config, &mut iterations).ok_or_else(no_start)?;
+    let first = polish(&problem, first, &floor, config, &mut iterations);
     let theta0 = problem.natural(&first.u);
     let second_moments = match source {
         CovarianceSource::Model => model_moments(moments, &par, &theta0)?,
@@ -502,10 +525,10 @@ pub fn fit(spec: &ModelSpec, moments: &WvMoments, config: &GmwmConfig) -> Result
             random_starts: 0,
             ..*config
         },
+        &mut iterations,
     )
     .ok_or_else(no_start)?;
-    let second = polish(&problem, second, &floor, config);
-    iterations += second.outcome.iterations;
+    let second = polish(&problem, second, &floor, config, &mut iterations);
     if source == CovarianceSource::Model {
         // Inference with V(θ̂₁): θ̂₀ is weighted by the data's V̂ (η3-floored at the coarse
         // levels), and V taken there can be far off where the slow terms live (Monte Carlo,
@@ -730,7 +753,8 @@ fn j_statistic(
         weight: &efficient,
         dt: moments.dt,
     };
-    Ok(local(&problem, &best.u, config).map(|o| o.objective))
+    // The J-test's solve is not part of the estimate's work count.
+    Ok(local(&problem, &best.u, config, &mut 0).map(|o| o.objective))
 }
 
 /// Parameters kept positive by their transform (variances, DR slope, GM β).

@@ -116,6 +116,24 @@ fn a_non_converged_fit_is_flagged_with_its_best_point() {
 }
 
 #[test]
+fn the_iteration_count_is_the_work_of_every_local_solve() {
+    let x = series("WN(1)+RW(1e-4)", 1 << 14, 1.0, 11);
+    let m = WvMoments::from_series(&x, 1.0, None, None).unwrap();
+    let cfg = GmwmConfig::default();
+    let r = fit(&spec("WN+RW"), &m, &cfg).unwrap();
+    assert!(r.converged);
+    // Each grid start and each perturbation of the first step begins away from the optimum
+    // and takes at least one step; the polishing solve the best point comes from starts at
+    // a converged point and takes none, which is what the count used to show.
+    assert!(
+        r.iterations >= cfg.starts + cfg.random_starts,
+        "{} iterations for {} starts",
+        r.iterations,
+        cfg.starts + cfg.random_starts
+    );
+}
+
+#[test]
 fn six_replicates_shrink_the_standard_errors_by_about_sqrt_6() {
     let truth = "WN(2)+RW(1e-5)";
     let runs: Vec<WvMoments> = (0..6)
