@@ -97,19 +97,35 @@ impl Kernels {
         next: Option<&mut [f64]>,
     ) -> f64 {
         assert!(new.len() == old.len() && next.as_ref().is_none_or(|x| x.len() == new.len()));
+        match next {
+            Some(next) => self.diff_energy_isa::<SHIFTED, true>(new, old, shift, next),
+            None => self.diff_energy_isa::<SHIFTED, false>(new, old, shift, &mut []),
+        }
+    }
+
+    /// The chosen instruction set's Σ (new − old)², storing `new + old` into `next` (as long
+    /// as `new`) iff `STORE` (one loop per version, the store compiled in or out).
+    #[inline(always)]
+    fn diff_energy_isa<const SHIFTED: bool, const STORE: bool>(
+        self,
+        new: &[f64],
+        old: &[f64],
+        shift: f64,
+        next: &mut [f64],
+    ) -> f64 {
         #[cfg(target_arch = "x86_64")]
         if self.avx512 {
             // SAFETY: AVX-512F was detected at run time (the only way to set `avx512`);
-            // lengths asserted above.
-            return unsafe { avx512::diff_energy::<SHIFTED>(new, old, shift, next) };
+            // lengths asserted by the caller.
+            return unsafe { avx512::diff_energy::<SHIFTED, STORE>(new, old, shift, next) };
         }
         #[cfg(target_arch = "x86_64")]
         if self.avx2 {
             // SAFETY: AVX2 and FMA were detected at run time (the only way to set `avx2`);
-            // lengths asserted above.
-            return unsafe { avx2::diff_energy::<SHIFTED>(new, old, shift, next) };
+            // lengths asserted by the caller.
+            return unsafe { avx2::diff_energy::<SHIFTED, STORE>(new, old, shift, next) };
         }
-        portable::diff_energy::<SHIFTED>(new, old, shift, next)
+        portable::diff_energy::<SHIFTED, STORE>(new, old, shift, next)
     }
 
     /// `next = new + old` only (a fine tile's halo, whose energy is not summed): the bits of
@@ -243,29 +259,22 @@ mod portable {
     use super::{SEG, SEGS, lane_sum, reduce};
 
     #[inline(always)]
-    pub(super) fn diff_energy<const SHIFTED: bool>(
+    pub(super) fn diff_energy<const SHIFTED: bool, const STORE: bool>(
         new: &[f64],
         old: &[f64],
         shift: f64,
-        next: Option<&mut [f64]>,
+        next: &mut [f64],
     ) -> f64 {
         let sh = |v: f64| if SHIFTED { v - shift } else { v };
+        // As long as `new` when storing: no bounds check in the loop.
+        let next = if STORE { &mut next[..new.len()] } else { next };
         let mut acc = [0.0f64; 16];
-        match next {
-            Some(next) => {
-                for (i, ((&a, &b), o)) in new.iter().zip(old).zip(next.iter_mut()).enumerate() {
-                    let (a, b) = (sh(a), sh(b));
-                    let d = a - b;
-                    acc[i % 16] += d * d;
-                    *o = a + b;
-                }
-            }
-            None => {
-                for (i, (&a, &b)) in new.iter().zip(old).enumerate() {
-                    let (a, b) = (sh(a), sh(b));
-                    let d = a - b;
-                    acc[i % 16] += d * d;
-                }
+        for (i, (&a, &b)) in new.iter().zip(old).enumerate() {
+            let (a, b) = (sh(a), sh(b));
+            let d = a - b;
+            acc[i % 16] += d * d;
+            if STORE {
+                next[i] = a + b;
             }
         }
         reduce(&acc)
@@ -360,13 +369,13 @@ mod avx2 {
     }
 
     /// # Safety
-    /// AVX2 and FMA must be available.
+    /// AVX2 and FMA must be available; `old` (and `next` if `STORE`) as long as `new`.
     #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn diff_energy<const SHIFTED: bool>(
+    pub(super) unsafe fn diff_energy<const SHIFTED: bool, const STORE: bool>(
         new: &[f64],
         old: &[f64],
         shift: f64,
-        next: Option<&mut [f64]>,
+        next: &mut [f64],
     ) -> f64 {
         let sh = |v: f64| if SHIFTED { v - shift } else { v };
         let sv = _mm256_set1_pd(shift);
@@ -376,56 +385,34 @@ mod avx2 {
             if SHIFTED { _mm256_sub_pd(v, sv) } else { v }
         };
         let n = new.len().min(old.len());
+        assert!(!STORE || next.len() >= n);
         let n16 = n / 16 * 16;
-        let (np, op) = (new.as_ptr(), old.as_ptr());
+        let (np, op, xp) = (new.as_ptr(), old.as_ptr(), next.as_mut_ptr());
         let mut v = [_mm256_setzero_pd(); 4];
         let mut acc = [0.0f64; 16];
-        match next {
-            Some(next) => {
-                assert!(next.len() >= n);
-                let xp = next.as_mut_ptr();
-                let mut i = 0;
-                while i < n16 {
-                    for (u, vu) in v.iter_mut().enumerate() {
-                        // SAFETY: i + 4u + 4 ≤ n16 ≤ every slice's length.
-                        unsafe {
-                            let a = load(np.add(i + 4 * u));
-                            let b = load(op.add(i + 4 * u));
-                            let d = _mm256_sub_pd(a, b);
-                            *vu = _mm256_fmadd_pd(d, d, *vu);
-                            _mm256_storeu_pd(xp.add(i + 4 * u), _mm256_add_pd(a, b));
-                        }
+        let mut i = 0;
+        while i < n16 {
+            for (u, vu) in v.iter_mut().enumerate() {
+                // SAFETY: i + 4u + 4 ≤ n16 ≤ the length of `new`, `old` and (if STORE) `next`.
+                unsafe {
+                    let a = load(np.add(i + 4 * u));
+                    let b = load(op.add(i + 4 * u));
+                    let d = _mm256_sub_pd(a, b);
+                    *vu = _mm256_fmadd_pd(d, d, *vu);
+                    if STORE {
+                        _mm256_storeu_pd(xp.add(i + 4 * u), _mm256_add_pd(a, b));
                     }
-                    i += 16;
-                }
-                store_lanes(&mut acc, v);
-                for i in n16..n {
-                    let (a, b) = (sh(new[i]), sh(old[i]));
-                    let d = a - b;
-                    acc[i % 16] += d * d;
-                    next[i] = a + b;
                 }
             }
-            None => {
-                let mut i = 0;
-                while i < n16 {
-                    for (u, vu) in v.iter_mut().enumerate() {
-                        // SAFETY: as above.
-                        unsafe {
-                            let a = load(np.add(i + 4 * u));
-                            let b = load(op.add(i + 4 * u));
-                            let d = _mm256_sub_pd(a, b);
-                            *vu = _mm256_fmadd_pd(d, d, *vu);
-                        }
-                    }
-                    i += 16;
-                }
-                store_lanes(&mut acc, v);
-                for i in n16..n {
-                    let (a, b) = (sh(new[i]), sh(old[i]));
-                    let d = a - b;
-                    acc[i % 16] += d * d;
-                }
+            i += 16;
+        }
+        store_lanes(&mut acc, v);
+        for i in n16..n {
+            let (a, b) = (sh(new[i]), sh(old[i]));
+            let d = a - b;
+            acc[i % 16] += d * d;
+            if STORE {
+                next[i] = a + b;
             }
         }
         reduce(&acc)
@@ -576,13 +563,13 @@ mod avx512 {
     }
 
     /// # Safety
-    /// AVX-512F must be available; `old` and `next` (if any) are as long as `new`.
+    /// AVX-512F must be available; `old` (and `next` if `STORE`) as long as `new`.
     #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn diff_energy<const SHIFTED: bool>(
+    pub(super) unsafe fn diff_energy<const SHIFTED: bool, const STORE: bool>(
         new: &[f64],
         old: &[f64],
         shift: f64,
-        next: Option<&mut [f64]>,
+        next: &mut [f64],
     ) -> f64 {
         let sh = |v: f64| if SHIFTED { v - shift } else { v };
         let sv = _mm512_set1_pd(shift);
@@ -592,53 +579,33 @@ mod avx512 {
             if SHIFTED { _mm512_sub_pd(v, sv) } else { v }
         };
         let n = new.len().min(old.len());
+        assert!(!STORE || next.len() >= n);
         let n32 = n / 32 * 32;
-        let (np, op) = (new.as_ptr(), old.as_ptr());
+        let (np, op, xp) = (new.as_ptr(), old.as_ptr(), next.as_mut_ptr());
         let mut v = [_mm512_setzero_pd(); 4];
         let mut tail = 0.0;
-        match next {
-            Some(next) => {
-                let xp = next.as_mut_ptr();
-                let mut i = 0;
-                while i < n32 {
-                    for (u, vu) in v.iter_mut().enumerate() {
-                        // SAFETY: i + 8u + 8 ≤ n32 ≤ every slice's length.
-                        unsafe {
-                            let a = load(np.add(i + 8 * u));
-                            let b = load(op.add(i + 8 * u));
-                            let d = _mm512_sub_pd(a, b);
-                            *vu = _mm512_fmadd_pd(d, d, *vu);
-                            _mm512_storeu_pd(xp.add(i + 8 * u), _mm512_add_pd(a, b));
-                        }
+        let mut i = 0;
+        while i < n32 {
+            for (u, vu) in v.iter_mut().enumerate() {
+                // SAFETY: i + 8u + 8 ≤ n32 ≤ the length of `new`, `old` and (if STORE) `next`.
+                unsafe {
+                    let a = load(np.add(i + 8 * u));
+                    let b = load(op.add(i + 8 * u));
+                    let d = _mm512_sub_pd(a, b);
+                    *vu = _mm512_fmadd_pd(d, d, *vu);
+                    if STORE {
+                        _mm512_storeu_pd(xp.add(i + 8 * u), _mm512_add_pd(a, b));
                     }
-                    i += 32;
-                }
-                for i in n32..n {
-                    let (a, b) = (sh(new[i]), sh(old[i]));
-                    let d = a - b;
-                    tail += d * d;
-                    next[i] = a + b;
                 }
             }
-            None => {
-                let mut i = 0;
-                while i < n32 {
-                    for (u, vu) in v.iter_mut().enumerate() {
-                        // SAFETY: as above.
-                        unsafe {
-                            let a = load(np.add(i + 8 * u));
-                            let b = load(op.add(i + 8 * u));
-                            let d = _mm512_sub_pd(a, b);
-                            *vu = _mm512_fmadd_pd(d, d, *vu);
-                        }
-                    }
-                    i += 32;
-                }
-                for i in n32..n {
-                    let (a, b) = (sh(new[i]), sh(old[i]));
-                    let d = a - b;
-                    tail += d * d;
-                }
+            i += 32;
+        }
+        for i in n32..n {
+            let (a, b) = (sh(new[i]), sh(old[i]));
+            let d = a - b;
+            tail += d * d;
+            if STORE {
+                next[i] = a + b;
             }
         }
         reduce32(v) + tail
