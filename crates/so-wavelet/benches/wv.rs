@@ -112,13 +112,22 @@ fn robust_and_covariance(c: &mut Criterion) {
     group.finish();
 }
 
+/// The series of the report (N = `WV_BENCH_N`) with an accumulator and output for all its
+/// default levels: the set-up of the two modes below.
+fn report_setup() -> (Vec<f64>, WvAccumulator, Vec<f64>) {
+    let n = bench_n();
+    let levels = default_levels(n);
+    (
+        series(n),
+        WvAccumulator::new(levels).unwrap(),
+        vec![0.0; levels],
+    )
+}
+
 /// The `WV_CPU_ITERS` mode (see the module doc).
 fn cpu_iterations(iters: usize) {
-    let n = bench_n();
-    let x = series(n);
-    let levels = default_levels(n);
-    let mut acc = WvAccumulator::new(levels).unwrap();
-    let mut out = vec![0.0; levels];
+    let (x, mut acc, mut out) = report_setup();
+    let (n, levels) = (x.len(), out.len());
     let start = std::time::Instant::now();
     for _ in 0..iters {
         wavelet_variance_into(&mut acc, black_box(&x), &mut out).unwrap();
@@ -146,11 +155,8 @@ criterion_group!(
 
 /// The `WV_RATIO_ROUNDS` mode (see the module doc).
 fn paired_rounds(rounds: usize) {
-    let n = bench_n();
-    let x = series(n);
-    let levels = default_levels(n);
-    let mut acc = WvAccumulator::new(levels).unwrap();
-    let mut out = vec![0.0; levels];
+    let (x, mut acc, mut out) = report_setup();
+    let (n, levels) = (x.len(), out.len());
     let time = |f: &mut dyn FnMut()| {
         let start = std::time::Instant::now();
         f();
