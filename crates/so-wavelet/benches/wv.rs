@@ -14,8 +14,8 @@
 //! `WV_RATIO_ROUNDS=k` skips criterion and times k rounds of one in-memory estimate and one
 //! plain sum back to back (the order alternating), printing each round's ratio and their
 //! median: the two timings of a round are taken within a second of each other, so a change
-//! in the host's load between criterion's two sample sets (up to a factor of 2 in wall time
-//! here between ten-minute windows) does not enter the ratio.
+//! in the host's load between criterion's two sample sets (the same estimate's wall time
+//! varied by a factor of 2.7 here between windows of one day) does not enter the ratio.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group};
 use so_wavelet::wv::{
@@ -165,17 +165,17 @@ fn paired_rounds(rounds: usize) {
     // One untimed estimate sizes the buffers and faults in their pages.
     wavelet_variance_into(&mut acc, &x, &mut out).unwrap();
     let mut wv = || wavelet_variance_into(&mut acc, black_box(&x), &mut out).unwrap();
+    let mut sum = || {
+        black_box(black_box(&x).iter().sum::<f64>());
+    };
     let mut ratios = Vec::with_capacity(rounds);
     for round in 0..rounds {
-        let mut sum = || {
-            black_box(black_box(&x).iter().sum::<f64>());
-        };
         let (t_wv, t_sum) = if round % 2 == 0 {
-            let a = time(&mut wv);
-            (a, time(&mut sum))
+            let t_wv = time(&mut wv);
+            (t_wv, time(&mut sum))
         } else {
-            let b = time(&mut sum);
-            (time(&mut wv), b)
+            let t_sum = time(&mut sum);
+            (time(&mut wv), t_sum)
         };
         ratios.push(t_wv / t_sum);
         println!(
