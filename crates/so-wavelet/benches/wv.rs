@@ -8,8 +8,10 @@
 //!
 //! `WV_CPU_ITERS=k` skips criterion and runs k in-memory estimates (all default levels) and
 //! k plain sums back to back, printing the wall time of each per iteration: run it under
-//! `/usr/bin/time` (or `perf stat`) to get the CPU time, which a loaded machine disturbs far
-//! less than the wall time of a two-thread run (`WV_CPU_ITERS=0` gives the setup's share).
+//! `/usr/bin/time` (or `perf stat`) to get the CPU time (`WV_CPU_ITERS=0` gives the setup's
+//! share), for comparing two versions of the engine. It is no yardstick against the plain
+//! sum: the engine's two threads both count (5.8× the sum's CPU time here when 3.0× its
+//! wall time).
 //!
 //! `WV_RATIO_ROUNDS=k` skips criterion and times k rounds of one in-memory estimate and one
 //! plain sum back to back (the order alternating), printing each round's ratio and their
