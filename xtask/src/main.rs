@@ -8,7 +8,8 @@
 //!   runs the `#[ignore]`d Monte Carlo studies (`cargo test --workspace --release
 //!   --no-fail-fast -- --ignored`: every study reports, and a failed study does not stop the
 //!   run) and then the suite in full mode in release (more replicates, longer series).
-//!   `--report` writes docs/verification.md. A table of the steps closes the run.
+//!   `--report` writes docs/verification.md; without it, the quick suite notes when that
+//!   file is not its table. A table of the steps closes the run.
 //! * `cargo xtask signatures [--full] [--report] [--only SPEC_PART]`: the suite alone
 //!   (optionally only the models whose spec contains SPEC_PART; no report then).
 //! * `cargo xtask bench [--full]`: the crates' criterion benches (`--warm-up-time 1
@@ -210,16 +211,27 @@ fn signatures(root: &Path, options: &Options) -> bool {
     let statuses = references::check(&references::data_root(root));
     eprintln!("peer reference data (../shared/data, registry xtask/src/references.rs):");
     eprint!("{}", references::table(&statuses));
-    if options.report && options.only.is_none() {
+    // Without --report, the committed report is the quick run's table: say when it has
+    // fallen behind the code. Only a note, not a failure: another machine's kernels may round
+    // a bias digit differently.
+    if options.only.is_none() && (options.report || !options.full) {
         let path = root.join("docs/verification.md");
         let text = report::markdown(&results, &config, mode, &statuses);
-        match std::fs::create_dir_all(root.join("docs")).and_then(|()| std::fs::write(&path, text))
-        {
-            Ok(()) => eprintln!("wrote {}", path.display()),
-            Err(e) => {
-                eprintln!("cannot write {}: {e}", path.display());
-                return false;
+        if options.report {
+            match std::fs::create_dir_all(root.join("docs"))
+                .and_then(|()| std::fs::write(&path, text))
+            {
+                Ok(()) => eprintln!("wrote {}", path.display()),
+                Err(e) => {
+                    eprintln!("cannot write {}: {e}", path.display());
+                    return false;
+                }
             }
+        } else if std::fs::read_to_string(&path).ok().as_deref() != Some(text.as_str()) {
+            eprintln!(
+                "note: {} is not this run's table; `cargo xtask signatures --report` rewrites it",
+                path.display()
+            );
         }
     }
     let (_, _, failed, _) = report::counts(&results);
