@@ -211,10 +211,7 @@ fn signatures(root: &Path, options: &Options) -> bool {
     let statuses = references::check(&references::data_root(root));
     eprintln!("peer reference data (../shared/data, registry xtask/src/references.rs):");
     eprint!("{}", references::table(&statuses));
-    // Without --report, the committed report is the quick run's table: say when it has
-    // fallen behind the code. Only a note, not a failure: another machine's kernels may round
-    // a bias digit differently.
-    if options.only.is_none() && (options.report || !options.full) {
+    if options.only.is_none() {
         let path = root.join("docs/verification.md");
         let text = report::markdown(&results, &config, mode, &statuses);
         if options.report {
@@ -227,15 +224,23 @@ fn signatures(root: &Path, options: &Options) -> bool {
                     return false;
                 }
             }
-        } else if std::fs::read_to_string(&path).ok().as_deref() != Some(text.as_str()) {
-            eprintln!(
-                "note: {} is not this run's table; `cargo xtask signatures --report` rewrites it",
-                path.display()
-            );
+        } else if !options.full {
+            note_if_stale(&path, &text);
         }
     }
     let (_, _, failed, _) = report::counts(&results);
     failed == 0
+}
+
+/// The committed report is the quick suite's table: say when it has fallen behind the code.
+/// Only a note, not a failure: another machine's kernels may round a bias digit differently.
+fn note_if_stale(path: &Path, text: &str) {
+    if std::fs::read_to_string(path).ok().as_deref() != Some(text) {
+        eprintln!(
+            "note: {} is not this run's table; `cargo xtask signatures --report` rewrites it",
+            path.display()
+        );
+    }
 }
 
 fn run_bench(root: &Path, full: bool) -> anyhow::Result<()> {
