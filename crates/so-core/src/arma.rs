@@ -54,6 +54,10 @@ pub fn is_invertible(theta: &[f64]) -> bool {
     is_stationary(&negated)
 }
 
+/// Relative size below which an ARMA autocovariance tail is set to zero: 24 orders of
+/// magnitude below double precision's resolution of γ(0).
+const NEGLIGIBLE: f64 = 1e-40;
+
 /// Autocovariances $\gamma(k)$, $k = 0, \dots,$ `max_lag`, of the ARMA(p, q) process
 /// $x_k = \sum_i \phi_i x_{k-i} + w_k + \sum_j \theta_j w_{k-j}$, $\operatorname{Var}(w) =
 /// \sigma_w^2$, for a stationary AR part.
@@ -64,7 +68,8 @@ pub fn is_invertible(theta: &[f64]) -> bool {
 /// \qquad k = 0, \dots, p,$$
 ///
 /// ($\theta_0 = 1$, $\psi$ the MA(∞) weights) and continues with the recursion for $k > p$
-/// \[BD91 §3.3\].
+/// \[BD91 §3.3\]. Lags past the point where the autocovariance has decayed below
+/// $10^{-40}\gamma(0)$ are exactly zero (callers may skip them).
 pub fn arma_autocovariances(phi: &[f64], theta: &[f64], sigma2: f64, max_lag: usize) -> Vec<f64> {
     let p = phi.len();
     let q = theta.len();
@@ -106,12 +111,24 @@ pub fn arma_autocovariances(phi: &[f64], theta: &[f64], sigma2: f64, max_lag: us
             .solve(&rhs)
             .expect("the Yule–Walker system of a stationary ARMA is non-singular");
         gamma[..=p].copy_from_slice(solution.as_slice());
+        // Beyond lag q the recursion is homogeneous, and once 2p consecutive values are below
+        // NEGLIGIBLE·γ(0) every later one is too (a stable recursion from negligible initial
+        // values stays negligible: its transient growth is far below 1/NEGLIGIBLE), so the rest
+        // stays exactly zero. A resonator with r = 0.97 is done in about 3000 lags instead of
+        // a whole record's.
+        let floor = NEGLIGIBLE * gamma[0].abs();
+        let mut small = 0;
         for k in p + 1..gamma.len() {
-            let mut value = ma_term(k);
+            let mut value = if k <= q { ma_term(k) } else { 0.0 };
             for i in 1..=p {
                 value += phi[i - 1] * gamma[k - i];
             }
             gamma[k] = value;
+            small = if value.abs() <= floor { small + 1 } else { 0 };
+            if k > q && small >= 2 * p {
+                gamma[k + 1..].fill(0.0);
+                break;
+            }
         }
     }
     gamma.truncate(max_lag + 1);
@@ -164,5 +181,23 @@ mod tests {
         assert!((g[0] - g0).abs() < 1e-12 * g0);
         assert!((g[1] - g1).abs() < 1e-12 * g1);
         assert!((g[3] - phi * phi * g1).abs() < 1e-12 * g1);
+    }
+
+    #[test]
+    fn a_resonators_tail_is_zero_only_once_negligible() {
+        // AR(2) with poles r·e^{±iω}, r = 0.97: γ(k) = A·r^k·cos(ωk + c), below 1e-40·γ(0) from
+        // k ≈ ln(1e-40)/ln(0.97) ≈ 3000 on.
+        let (r, w) = (0.97f64, 1.25f64);
+        let phi = [2.0 * r * w.cos(), -r * r];
+        let g = arma_autocovariances(&phi, &[], 1.0, 20_000);
+        assert_eq!(g.len(), 20_001);
+        let first_zero = g.iter().position(|v| *v == 0.0).unwrap();
+        assert!((2800..3400).contains(&first_zero), "{first_zero}");
+        assert!(g[first_zero..].iter().all(|v| *v == 0.0));
+        // Before it, the values follow the recursion exactly.
+        for k in 2..first_zero {
+            assert_eq!(g[k], phi[0] * g[k - 1] + phi[1] * g[k - 2]);
+        }
+        assert!(g[first_zero - 1].abs() <= 1e-39 * g[0]);
     }
 }

@@ -10,8 +10,10 @@
 //! the data.
 //! Closed forms ([`closed`]) exist for WN, QN, RW, DR, RC (= 0), RR (ensemble mean), AR1,
 //! GM (via its exact AR1 mapping at Δt), MA1, ARMA11 and SIN; BI is the sum of its GM
-//! components (§2.12(a)). AR(p) and ARMA(p,q) use the generic $O(m)$ formula from $\gamma(k)$
-//! ([`generic`], §1.2), which also cross-checks every closed form in the tests.
+//! components (§2.12(a)); the WV of AR(1)/AR(2) with distinct roots away from 1 is the sum
+//! over its roots' geometric autocovariances (module `ar_roots`). Other AR(p) and ARMA(p,q) use
+//! the generic $O(m)$ formula from $\gamma(k)$ ([`generic`], §1.2), which also cross-checks
+//! every closed form in the tests.
 //!
 //! Jacobians are analytic for every closed form and for BI's B. For AR(p), ARMA(p,q) and
 //! BI's τ bounds (which change the number of GM terms, a piecewise-constant map) they are
@@ -29,6 +31,7 @@
 //! assert_eq!(jac.len(), 2);
 //! ```
 
+mod ar_roots;
 pub mod closed;
 mod dd;
 pub mod generic;
@@ -130,7 +133,11 @@ pub fn wv_theoretical(process: &Process, levels: usize, dt: f64) -> Result<Vec<f
     check_levels(levels)?;
     process.check_sampling(dt)?;
     match process {
-        Process::Ar(_) | Process::Arma(_) => wv_generic(process, levels, dt),
+        Process::Ar(ar) => match ar_roots::ar_wv(ar.phi(), ar.sigma2(), levels) {
+            Some(nu) => Ok(nu),
+            None => wv_generic(process, levels, dt),
+        },
+        Process::Arma(_) => wv_generic(process, levels, dt),
         _ => (0..levels)
             .map(|l| Ok(0.5 * av_theoretical(process, 1usize << l, dt)?))
             .collect(),
