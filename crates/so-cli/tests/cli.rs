@@ -804,3 +804,60 @@ fn analyze_reports_a_channel_without_a_noise_density_instead_of_failing() {
     assert!(yaml.contains("gyroscope_noise_density: "), "{yaml}");
     assert!(!yaml.contains("gyroscope_noise_density: null"), "{yaml}");
 }
+
+#[test]
+fn analyze_adds_a_resonator_to_the_default_largest_model_for_a_spectral_line_only() {
+    // "line": a resonance at 1.99 Hz of 10 (AR(2), r = 0.968, cos ω = φ₁/(2r)) carrying about
+    // 30 % of the variance; "plain": WN+RW, no line (the check's family-wise false alarm is 1 %).
+    let path = simulated_csv(
+        "resonance",
+        &[
+            ("line", "WN(1)+AR(0.606,-0.937,0.05)"),
+            ("plain", "WN(1)+RW(1e-6)"),
+        ],
+        "16384",
+        None,
+    );
+    let dir = scratch("resonance-report");
+    let run = so(&[
+        "analyze",
+        path.to_str().unwrap(),
+        "--all-columns",
+        "--fs",
+        "10",
+        "-q",
+        "--json",
+        "-o",
+        dir.to_str().unwrap(),
+    ]);
+    ok(&run);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let channels = &summary["channels"];
+    assert_eq!(summary["max_model"], "QN+WN+RW+DR+2*GM");
+    assert_eq!(channels["line"]["max_model"], "QN+WN+RW+DR+2*GM+AR(2)");
+    assert_eq!(channels["plain"]["max_model"], "QN+WN+RW+DR+2*GM");
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(
+        report.contains("AR(2) added for the spectral line at 1.99"),
+        "{report}"
+    );
+    // An explicit largest model is used as given.
+    let explicit = so(&[
+        "analyze",
+        path.to_str().unwrap(),
+        "--column",
+        "line",
+        "--fs",
+        "10",
+        "--max-model",
+        "WN+RW",
+        "-q",
+        "-o",
+        dir.to_str().unwrap(),
+    ]);
+    ok(&explicit);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["channels"]["line"]["max_model"], "WN+RW");
+}

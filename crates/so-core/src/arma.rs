@@ -70,7 +70,15 @@ const NEGLIGIBLE: f64 = 1e-40;
 /// ($\theta_0 = 1$, $\psi$ the MA(∞) weights) and continues with the recursion for $k > p$
 /// \[BD91 §3.3\]. Lags past the point where the autocovariance has decayed below
 /// $10^{-40}\gamma(0)$ are exactly zero (callers may skip them).
-pub fn arma_autocovariances(phi: &[f64], theta: &[f64], sigma2: f64, max_lag: usize) -> Vec<f64> {
+///
+/// `None` when the system is singular or its solution not finite: an AR part on the stationarity
+/// boundary to rounding (a PACF that rounds to ±1), whose variance is unbounded.
+pub fn arma_autocovariances(
+    phi: &[f64],
+    theta: &[f64],
+    sigma2: f64,
+    max_lag: usize,
+) -> Option<Vec<f64>> {
     let p = phi.len();
     let q = theta.len();
     let theta_at = |j: usize| -> f64 {
@@ -106,10 +114,10 @@ pub fn arma_autocovariances(phi: &[f64], theta: &[f64], sigma2: f64, max_lag: us
             }
             rhs[k] = ma_term(k);
         }
-        let solution = system
-            .lu()
-            .solve(&rhs)
-            .expect("the Yule–Walker system of a stationary ARMA is non-singular");
+        let solution = system.lu().solve(&rhs)?;
+        if solution.iter().any(|g| !g.is_finite()) {
+            return None;
+        }
         gamma[..=p].copy_from_slice(solution.as_slice());
         // Beyond lag q the recursion is homogeneous, and once 2p consecutive values are below
         // NEGLIGIBLE·γ(0) every later one is too (a stable recursion from negligible initial
@@ -132,7 +140,7 @@ pub fn arma_autocovariances(phi: &[f64], theta: &[f64], sigma2: f64, max_lag: us
         }
     }
     gamma.truncate(max_lag + 1);
-    gamma
+    Some(gamma)
 }
 
 #[cfg(test)]
@@ -164,18 +172,18 @@ mod tests {
     #[test]
     fn arma_autocovariance_matches_closed_forms() {
         // AR1: γ(k) = σ²φ^k/(1−φ²).
-        let g = arma_autocovariances(&[0.9], &[], 2.0, 5);
+        let g = arma_autocovariances(&[0.9], &[], 2.0, 5).unwrap();
         for (k, value) in g.iter().enumerate() {
             let expected = 2.0 * 0.9f64.powi(k as i32) / (1.0 - 0.81);
             assert!((value - expected).abs() < 1e-12 * expected);
         }
         // MA1: γ(0) = σ²(1+θ²), γ(1) = σ²θ, γ(2) = 0.
-        let g = arma_autocovariances(&[], &[0.4], 2.0, 3);
+        let g = arma_autocovariances(&[], &[0.4], 2.0, 3).unwrap();
         let expected = [2.0 * 1.16, 0.8, 0.0, 0.0];
         assert!(g.iter().zip(expected).all(|(a, b)| (a - b).abs() < 1e-15));
         // ARMA11 (docs/theory.md §2.10): γ(1) = σ²(1+φθ)(φ+θ)/(1−φ²).
         let (phi, theta, s2) = (0.7, 0.3, 2.0);
-        let g = arma_autocovariances(&[phi], &[theta], s2, 3);
+        let g = arma_autocovariances(&[phi], &[theta], s2, 3).unwrap();
         let g0 = s2 * (1.0 + 2.0 * phi * theta + theta * theta) / (1.0 - phi * phi);
         let g1 = s2 * (1.0 + phi * theta) * (phi + theta) / (1.0 - phi * phi);
         assert!((g[0] - g0).abs() < 1e-12 * g0);
@@ -189,7 +197,7 @@ mod tests {
         // k ≈ ln(1e-40)/ln(0.97) ≈ 3000 on.
         let (r, w) = (0.97f64, 1.25f64);
         let phi = [2.0 * r * w.cos(), -r * r];
-        let g = arma_autocovariances(&phi, &[], 1.0, 20_000);
+        let g = arma_autocovariances(&phi, &[], 1.0, 20_000).unwrap();
         assert_eq!(g.len(), 20_001);
         let first_zero = g.iter().position(|v| *v == 0.0).unwrap();
         assert!((2800..3400).contains(&first_zero), "{first_zero}");

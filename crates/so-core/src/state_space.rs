@@ -269,15 +269,23 @@ impl Process {
             )?,
             Process::Drift(p) => ramp_block(label, p.omega() / dt, 0.0, dt)?,
             Process::RandomRamp(p) => ramp_block(label, 0.0, p.sigma2() / (dt * dt), dt)?,
-            Process::GaussMarkov(p) => continuous_block(
-                one(),
-                scalar(-p.beta()),
-                scalar(2.0 * p.beta() * p.sigma2()),
-                scalar(1.0),
-                DVector::zeros(1),
-                scalar(p.sigma2()),
-                dt,
-            )?,
+            Process::GaussMarkov(p) => {
+                // Exact scalar discretization: Van Loan's e^(−FΔt) = e^(βΔt) overflows for a
+                // correlation time far below Δt (a fitted GM in its white-noise limit), and
+                // Φ = e^(−βΔt), Q_d = σ²(1 − e^(−2βΔt)) are what it computes in exact arithmetic.
+                check_dt(dt)?;
+                let phi = (-p.beta() * dt).exp();
+                StateBlock {
+                    names: one(),
+                    f: Some(scalar(-p.beta())),
+                    qc: Some(scalar(2.0 * p.beta() * p.sigma2())),
+                    phi: scalar(phi),
+                    q: scalar(-p.sigma2() * (-2.0 * p.beta() * dt).exp_m1()),
+                    h: scalar(1.0),
+                    x0: DVector::zeros(1),
+                    p0: scalar(p.sigma2()),
+                }
+            }
             Process::Ar1(p) => StateBlock {
                 names: one(),
                 f: None,

@@ -17,10 +17,19 @@ use crate::arma;
 use crate::error::{CoreError, Result};
 use crate::process::Process;
 
+/// An AR part that [`crate::arma::arma_autocovariances`] found on the stationarity boundary.
+fn on_the_boundary(process: &Process) -> CoreError {
+    CoreError::NotStationary {
+        process: process.name(),
+        what: "autocovariance (its AR part is on the stationarity boundary)",
+    }
+}
+
 impl Process {
     /// Autocovariance $\gamma$(`lag`) of the sampled process \[u²\].
     ///
-    /// Errors: [`CoreError::NotStationary`] for RW, DR, RC and RR; an invalid `dt`.
+    /// Errors: [`CoreError::NotStationary`] for RW, DR, RC and RR (and an AR part on the
+    /// stationarity boundary to rounding); an invalid `dt`.
     pub fn autocovariance(&self, lag: usize, dt: f64) -> Result<f64> {
         Ok(self.autocovariances(lag, dt)?[lag])
     }
@@ -67,9 +76,13 @@ impl Process {
                 let g1 = s2 * (1.0 + phi * theta) * (phi + theta) / (1.0 - phi * phi);
                 out = geometric(g0, g1, phi);
             }
-            Process::Ar(p) => out = arma::arma_autocovariances(p.phi(), &[], p.sigma2(), max_lag),
+            Process::Ar(p) => {
+                out = arma::arma_autocovariances(p.phi(), &[], p.sigma2(), max_lag)
+                    .ok_or_else(|| on_the_boundary(self))?
+            }
             Process::Arma(p) => {
                 out = arma::arma_autocovariances(p.phi(), p.theta(), p.sigma2(), max_lag)
+                    .ok_or_else(|| on_the_boundary(self))?
             }
             Process::Sinusoid(p) => {
                 let omega = p.omega_per_sample(dt)?;

@@ -209,3 +209,14 @@ fn semigroup_identities_on_a_weakly_coupled_system() {
         assert!((a / b - 1.0).abs() < 1e-10, "Q[{i}{i}] {a:e} vs {b:e}");
     }
 }
+
+#[test]
+fn a_gauss_markov_far_below_one_sample_discretizes_to_white_noise() {
+    // β·Δt = 3507 (a fitted GM in its white-noise limit): e^(βΔt) overflows in Van Loan's
+    // block exponential; the exact scalar forms give Φ = 0, Q_d = σ².
+    let model: Model = "GM(35073.99,1.0316)".parse().unwrap();
+    let ss = model.state_space(0.1).unwrap();
+    assert_eq!(ss.phi[(0, 0)], 0.0);
+    assert_eq!(ss.q[(0, 0)], 1.0316);
+    assert_eq!(ss.p0[(0, 0)], 1.0316);
+}

@@ -163,10 +163,11 @@ fn ar1_form(process: &Process, dt: f64) -> Option<(f64, f64)> {
 
 /// σ² of the white noise with the same low-frequency (f → 0) density as `process`, for the
 /// stationary short-memory kinds: S(0) = σ²_w·(1 + θ)²/(1 − φ)² per sample (ARMA11; AR1 and
-/// GM with θ = 0, MA1 with φ = 0, WN itself).
+/// GM with θ = 0, MA1 with φ = 0, WN itself), σ²_w/(1 − Σφ_i)² for AR(p).
 pub fn white_equivalent(process: &Process, dt: f64) -> Option<f64> {
     match process {
         Process::WhiteNoise(p) => Some(p.sigma2()),
+        Process::Ar(p) => Some(p.sigma2() / (1.0 - p.phi().iter().sum::<f64>()).powi(2)),
         Process::Ma1(p) => Some(p.sigma2() * (1.0 + p.theta()).powi(2)),
         Process::Arma11(p) => {
             Some(p.sigma2() * (1.0 + p.theta()).powi(2) / (1.0 - p.phi()).powi(2))

@@ -5,6 +5,7 @@
 
 use so_wavelet::allan::{IeeeCoefficients, IeeeTerm};
 
+use crate::equivalence::white_equivalent;
 use crate::fit::GmwmFit;
 
 /// A channel's Kalibr figures, in its input units (`None`, with its note, when neither the
@@ -21,6 +22,24 @@ pub struct KalibrFigures {
     pub walk_note: Option<String>,
     /// `random_walk` is an upper bound: the model has no random walk.
     pub walk_is_bound: bool,
+}
+
+/// The AR(p) terms of a fit and the noise density N = sqrt(S(0)·Δt) of their summed
+/// low-frequency PSD ([`white_equivalent`]): for a model whose fine scales an AR(2) carries (a
+/// white noise shaped by the sensor's internal filter), the white noise it acts as over longer
+/// scales, to set beside the read-out's N.
+fn short_memory_density(
+    best: &GmwmFit,
+    names: &impl Fn(&[usize]) -> String,
+) -> Option<(String, f64)> {
+    let terms: Vec<usize> = (0..best.components.len())
+        .filter(|&i| matches!(best.model.components()[i], so_core::Process::Ar(_)))
+        .collect();
+    let s0: f64 = terms
+        .iter()
+        .filter_map(|&i| white_equivalent(&best.model.components()[i], best.dt))
+        .sum();
+    (!terms.is_empty() && s0 > 0.0).then(|| (names(&terms), (s0 * best.dt).sqrt()))
 }
 
 /// The Kalibr figures of a fit: its white and random-walk parts ([`GmwmFit::kalibr`]); without
@@ -51,7 +70,15 @@ pub fn kalibr_figures(
         None => match ieee.get(IeeeTerm::RandomWalkAngle) {
             Some(n) => (
                 Some(n.value),
-                Some("the model has no white part: the IEEE Std 952 read-out's N".into()),
+                Some(format!(
+                    "the model has no white part: the IEEE Std 952 read-out's N{}",
+                    short_memory_density(best, &names)
+                        .map(|(who, d)| format!(
+                            " (the low-frequency density of its {who} is that of a white noise of {:.3} × that N)",
+                            d / n.value
+                        ))
+                        .unwrap_or_default()
+                )),
             ),
             None => (
                 None,

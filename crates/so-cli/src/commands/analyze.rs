@@ -1,6 +1,7 @@
 //! `so analyze`: the whole static-IMU workflow, per channel (in parallel): wavelet and Allan
 //! variances with intervals, the IEEE 952 read-out, WIC model selection over every sub-model of
-//! a largest model, the best GMWM fit with its intervals and J-test, its noise state space, the
+//! a largest model (the default one gains an AR(2) resonator on a channel with a spectral line),
+//! the best GMWM fit with its intervals and J-test, its noise state space, the
 //! figures, a Kalibr `imu.yaml` and a Markdown report.
 //!
 //! Writes `DIR/report.md`, `DIR/summary.json`, `DIR/imu.yaml`, and `DIR/<channel>_wv.svg`,
@@ -17,11 +18,12 @@ use clap::Args;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::{Map, Value, json};
-use so_core::ModelSpec;
+use so_core::{ModelSpec, ProcessKind, TermSpec};
 use so_gmwm::{
     GmwmFit, KalibrFigures, Selection, Weighting, kalibr_figures, select_with, sub_models,
 };
 use so_kf::model_validation::ModelValidation;
+use so_spectral::SpectralLine;
 use so_wavelet::allan::{IeeeCoefficients, IeeeTerm, identify_series};
 
 use crate::atomic::Staging;
@@ -29,7 +31,7 @@ use crate::commands::datasheet::{self, DatasheetLine};
 use crate::commands::fit::{
     GmwmOptions, best_json, config, moments, ranking_json, reference_text, selected_fit,
 };
-use crate::commands::psd::line_warnings;
+use crate::commands::psd::{lines_that_matter, warnings_for_lines};
 use crate::commands::validate;
 use crate::commands::wv::contamination_warnings;
 use crate::failure::bad_input;
@@ -50,9 +52,10 @@ pub struct AnalyzeArgs {
     /// Output directory (created if needed).
     #[arg(short = 'o', long)]
     output: String,
-    /// Largest model whose every sub-model is a WIC candidate.
-    #[arg(long, default_value = DEFAULT_MAX_MODEL)]
-    max_model: String,
+    /// Largest model whose every sub-model is a WIC candidate. Without it, the default, plus
+    /// an AR(2) resonator on every channel with a spectral line.
+    #[arg(long)]
+    max_model: Option<String>,
     #[command(flatten)]
     options: GmwmOptions,
     /// Input units, for an imu.yaml in Kalibr's SI units: `U` for every channel, or
@@ -67,9 +70,56 @@ pub struct AnalyzeArgs {
     datasheet: Option<String>,
 }
 
+/// Where the WIC candidates of a channel come from.
+pub struct Candidates {
+    /// Every sub-model of this one is a candidate.
+    pub largest: ModelSpec,
+    /// On a channel with a spectral line worth a warning, add an AR(2) resonator to `largest`
+    /// (unless it has an AR(p) term already).
+    pub resonator: bool,
+}
+
+impl Candidates {
+    /// The default largest model, with the resonator rule.
+    pub fn default_set() -> Result<Self> {
+        Ok(Self {
+            largest: DEFAULT_MAX_MODEL.parse()?,
+            resonator: true,
+        })
+    }
+
+    /// The largest model for a channel with these `lines` ([`lines_that_matter`]), and the
+    /// line that made it gain a resonator. A narrow band of the PSD is an AR(2) with complex
+    /// roots r·e^(±iω) (ω = 2πf₀Δt, bandwidth ≈ (1 − r)/(πΔt)); no broadband term (WN, QN, RW,
+    /// DR, GM) has one, and without it the white noise absorbs the line's variance at the
+    /// fine scales (docs/model_selection.md).
+    fn for_channel<'a>(&self, lines: &'a [SpectralLine]) -> (ModelSpec, Option<&'a SpectralLine>) {
+        let has_ar = self
+            .largest
+            .terms()
+            .iter()
+            .any(|t| matches!(t.kind, ProcessKind::Ar { .. }));
+        match lines.first() {
+            Some(line) if self.resonator && !has_ar => {
+                let mut terms = self.largest.terms().to_vec();
+                terms.push(TermSpec {
+                    kind: ProcessKind::Ar { p: 2 },
+                    values: None,
+                });
+                (ModelSpec::new(terms), Some(line))
+            }
+            _ => (self.largest.clone(), None),
+        }
+    }
+}
+
 struct ChannelAnalysis {
     name: String,
     n: usize,
+    /// Every sub-model of this one was a candidate.
+    largest: ModelSpec,
+    /// The spectral line for which `largest` gained an AR(2) resonator.
+    resonance: Option<SpectralLine>,
     ieee: IeeeCoefficients,
     selection: Selection,
     /// The reported fit (see `selected_fit`): the ranking's first row refitted as `so fit`.
@@ -137,7 +187,7 @@ fn channel_bars(
 fn analyse(
     series: &Series,
     fs: f64,
-    candidates: &[ModelSpec],
+    candidates: &Candidates,
     options: &GmwmOptions,
     dir: &Path,
     bar: &ProgressBar,
@@ -150,11 +200,15 @@ fn analyse(
     bar.inc(1);
     bar.set_message("AV, IEEE 952 read-out");
     let ieee = identify_series(x, dt)?;
+    let lines = lines_that_matter(x, dt)?;
+    let (largest, resonance) = candidates.for_channel(&lines);
+    let candidates = sub_models(&largest)?;
+    bar.set_length(candidates.len() as u64 + FIXED_STEPS);
     bar.inc(1);
     let n = candidates.len();
     bar.set_message(format!("select 0/{n} candidates"));
     let selection = select_with(
-        candidates,
+        &candidates,
         &moments,
         &config(options, Weighting::Diagonal),
         |k| {
@@ -196,7 +250,7 @@ fn analyse(
     let mut warnings = ieee.warnings.clone();
     warnings.extend(fit_notes);
     warnings.extend(contamination_warnings(x, dt, options.robust)?);
-    warnings.extend(line_warnings(x, dt)?);
+    warnings.extend(warnings_for_lines(&lines));
     if !best.converged {
         warnings.push("the best model's fit did not converge: treat its values with care".into());
     }
@@ -206,6 +260,8 @@ fn analyse(
     Ok(ChannelAnalysis {
         name: series.name.clone(),
         n: x.len(),
+        largest,
+        resonance: resonance.cloned(),
         ieee,
         selection,
         best,
@@ -326,17 +382,32 @@ fn kalibr_yaml(
     yaml
 }
 
-fn report_md(channels: &[ChannelAnalysis], fs: f64, max_model: &str) -> String {
+fn report_md(channels: &[ChannelAnalysis], fs: f64, candidates: &Candidates) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "# Static IMU analysis\n");
     let _ = writeln!(
         md,
-        "Sample rate {} Hz; candidates: every sub-model of `{max_model}`, each replaced by its smallest equivalent model, ranked by WIC; intervals at 95 %.\n",
-        output::nominal(fs)
+        "Sample rate {} Hz; candidates: every sub-model of `{}`{}, each replaced by its smallest equivalent model, ranked by WIC; intervals at 95 %.\n",
+        output::nominal(fs),
+        candidates.largest,
+        if candidates.resonator {
+            " (with an AR(2) resonator added on a channel with a spectral line)"
+        } else {
+            ""
+        }
     );
     for c in channels {
         let _ = writeln!(md, "## {}\n", c.name);
         let _ = writeln!(md, "{} samples ({} s).\n", c.n, number(c.n as f64 / fs));
+        if let Some(line) = &c.resonance {
+            let _ = writeln!(
+                md,
+                "Candidates: every sub-model of `{}`: AR(2) added for the spectral line at {} Hz ({:.2} % of the variance).\n",
+                c.largest,
+                number(line.peak),
+                100.0 * line.fraction
+            );
+        }
         let _ = writeln!(
             md,
             "![wavelet variance]({})\n\n![Allan variance]({})\n",
@@ -479,14 +550,13 @@ pub struct Physical<'a> {
 /// Analyses the channels of `record` at its rate and writes the report files into `dir`.
 pub fn write_analysis(
     record: &Loaded,
-    largest: &ModelSpec,
+    candidates: &Candidates,
     options: &GmwmOptions,
     physical: Physical<'_>,
     dir: &Path,
     quiet: bool,
 ) -> Result<AnalysisOutput> {
     let (channels, fs) = (&record.channels[..], record.fs);
-    let candidates = sub_models(largest)?;
     let names: Vec<String> = channels.iter().map(|s| s.name.clone()).collect();
     // Without --units, the units the record gives its channels (a EuRoC header, a bag's
     // message type).
@@ -512,7 +582,7 @@ pub fn write_analysis(
     // or is killed leaves the previous report whole.
     let staging = Staging::new(dir)?;
     let visible = !quiet && std::io::stderr().is_terminal();
-    let (multi, bars) = channel_bars(channels, candidates.len(), visible);
+    let (multi, bars) = channel_bars(channels, sub_models(&candidates.largest)?.len(), visible);
     let analyses: Result<Vec<ChannelAnalysis>> = channels
         .par_iter()
         .zip(&bars)
@@ -521,7 +591,7 @@ pub fn write_analysis(
             analyse(
                 series,
                 fs,
-                &candidates,
+                candidates,
                 options,
                 staging.path(),
                 bar,
@@ -542,7 +612,8 @@ pub fn write_analysis(
         summary.insert(
             c.name.clone(),
             json!({
-                "n": c.n, "warnings": c.warnings, "ieee": ieee_json(&c.ieee),
+                "n": c.n, "max_model": c.largest.to_string(), "warnings": c.warnings,
+                "ieee": ieee_json(&c.ieee),
                 "ranking": ranking_json(&c.selection),
                 "best": Value::Object(best_fields), "state_space": state_space_json(best),
                 "kalibr": {"noise_density": k.noise_density, "random_walk": k.random_walk,
@@ -566,7 +637,7 @@ pub fn write_analysis(
     let n = channels[0].values.len() as u64;
     let mut fields = Map::new();
     fields.insert("output".into(), json!(dir.display().to_string()));
-    fields.insert("max_model".into(), json!(largest.to_string()));
+    fields.insert("max_model".into(), json!(candidates.largest.to_string()));
     fields.insert("channels".into(), Value::Object(summary));
     let mut document = Map::new();
     document.insert("n".into(), json!(n));
@@ -583,7 +654,7 @@ pub fn write_analysis(
     )?;
     let yaml = kalibr_yaml(&analyses, &units, fs, record.topic.as_deref());
     write("imu.yaml", yaml)?;
-    write("report.md", report_md(&analyses, fs, &largest.to_string()))?;
+    write("report.md", report_md(&analyses, fs, candidates))?;
     staging.commit("summary.json")?;
     Ok(AnalysisOutput {
         fields,
@@ -594,12 +665,18 @@ pub fn write_analysis(
 
 /// Runs `so analyze`.
 pub fn run(args: &AnalyzeArgs, json: bool, quiet: bool) -> Result<()> {
-    let largest: ModelSpec = args.max_model.parse()?;
+    let candidates = match &args.max_model {
+        Some(spec) => Candidates {
+            largest: spec.parse()?,
+            resonator: false,
+        },
+        None => Candidates::default_set()?,
+    };
     let loaded = input::load(&args.input)?;
     let dir = PathBuf::from(&args.output);
     let analysis = write_analysis(
         &loaded,
-        &largest,
+        &candidates,
         &args.options,
         Physical {
             units: &args.units,

@@ -14,7 +14,7 @@ use so_wavelet::theory::model_av;
 
 use std::path::Path;
 
-use crate::commands::analyze::{DEFAULT_MAX_MODEL, Physical, write_analysis};
+use crate::commands::analyze::{Candidates, DEFAULT_MAX_MODEL, Physical, write_analysis};
 use crate::commands::fit::GmwmOptions;
 use crate::commands::stats::Moments;
 use crate::input::{Loaded, Series};
@@ -238,7 +238,7 @@ fn gyro(seed: u64, hours: f64, output_dir: &str, json: bool) -> Result<()> {
     };
     let analysis = write_analysis(
         &record,
-        &DEFAULT_MAX_MODEL.parse()?,
+        &Candidates::default_set()?,
         &GmwmOptions {
             robust: false,
             efficiency: 0.6,

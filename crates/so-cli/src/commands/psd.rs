@@ -7,8 +7,8 @@ use clap::{Args, ValueEnum};
 use serde_json::{Map, json};
 use so_core::Model;
 use so_spectral::{
-    Detrend, PeriodogramParams, Scaling, Sides, Spectrum, WelchParams, WelchPlan, WindowKind,
-    WindowSpec, periodogram, spectral_lines,
+    Detrend, PeriodogramParams, Scaling, Sides, SpectralLine, Spectrum, WelchParams, WelchPlan,
+    WindowKind, WindowSpec, periodogram, spectral_lines,
 };
 
 use crate::commands::channels::{self, ChannelReport};
@@ -197,21 +197,25 @@ pub fn run(args: &PsdArgs, json: bool) -> Result<()> {
 /// wavelet variance level by more than its sampling error on records people model.
 const LINE_WARNING_FRACTION: f64 = 1e-3;
 
-/// Warnings for the spectral lines of `x` ([`spectral_lines`]) that carry at least
-/// [`LINE_WARNING_FRACTION`] of its variance: no noise model represents a periodic component,
-/// so a fit compromises over the scales the line touches.
-/// The strongest [`SHOWN_LINES`] get one each; a last one counts the rest.
-pub(crate) fn line_warnings(x: &[f64], dt: f64) -> Result<Vec<String>> {
-    let lines: Vec<_> = spectral_lines(x, 1.0 / dt)?
+/// The spectral lines of `x` ([`spectral_lines`]) that carry at least
+/// [`LINE_WARNING_FRACTION`] of its variance, strongest first.
+pub(crate) fn lines_that_matter(x: &[f64], dt: f64) -> Result<Vec<SpectralLine>> {
+    Ok(spectral_lines(x, 1.0 / dt)?
         .into_iter()
         .filter(|line| line.fraction >= LINE_WARNING_FRACTION)
-        .collect();
+        .collect())
+}
+
+/// Warnings for `lines` ([`lines_that_matter`]): no broadband noise model represents a periodic
+/// component, so a fit without a resonator compromises over the scales the line touches.
+/// The strongest [`SHOWN_LINES`] get one each; a last one counts the rest.
+pub(crate) fn warnings_for_lines(lines: &[SpectralLine]) -> Vec<String> {
     let mut warnings: Vec<String> = lines
         .iter()
         .take(SHOWN_LINES)
         .map(|line| {
             format!(
-                "spectral line at {} Hz ({}–{} Hz, PSD {:.1}× its neighbourhood, {:.2} % of the variance): a periodic component (vibration, resonance, interference) that no noise model represents; fits compromise over the scales near τ = {} s, so noise density and random walk may be off there (see so psd; notch it out or model it with SIN)",
+                "spectral line at {} Hz ({}–{} Hz, PSD {:.1}× its neighbourhood, {:.2} % of the variance): a periodic component (vibration, resonance, interference) that no broadband noise term represents; a fit without a resonator compromises over the scales near τ = {} s, so noise density and random walk may be off there (see so psd; notch it out, or model it with an AR(2) term, which so analyze adds to its candidates)",
                 number(line.peak),
                 number(line.band.0),
                 number(line.band.1),
@@ -227,7 +231,12 @@ pub(crate) fn line_warnings(x: &[f64], dt: f64) -> Result<Vec<String>> {
             lines.len() - SHOWN_LINES
         ));
     }
-    Ok(warnings)
+    warnings
+}
+
+/// [`warnings_for_lines`] of the lines of `x`.
+pub(crate) fn line_warnings(x: &[f64], dt: f64) -> Result<Vec<String>> {
+    Ok(warnings_for_lines(&lines_that_matter(x, dt)?))
 }
 
 /// Lines warned about one by one.

@@ -51,7 +51,7 @@ fn inverse_roots(phi: &[f64]) -> Option<Vec<Complex<f64>>> {
 /// caller uses the generic sum).
 pub(super) fn ar_wv(phi: &[f64], sigma2: f64, levels: usize) -> Option<Vec<f64>> {
     let z = inverse_roots(phi)?;
-    let gamma = arma_autocovariances(phi, &[], sigma2, 1);
+    let gamma = arma_autocovariances(phi, &[], sigma2, 1)?;
     let weights = match z.len() {
         1 => vec![Complex::from(gamma[0])],
         _ => {
@@ -92,7 +92,7 @@ mod tests {
     use crate::theory::generic::wv_from_autocovariance_into;
 
     fn generic(phi: &[f64], sigma2: f64, levels: usize) -> Vec<f64> {
-        let gamma = arma_autocovariances(phi, &[], sigma2, 1 << levels);
+        let gamma = arma_autocovariances(phi, &[], sigma2, 1 << levels).unwrap();
         let mut out = vec![0.0; levels];
         wv_from_autocovariance_into(&gamma, &mut out);
         out
@@ -131,5 +131,25 @@ mod tests {
         // A double root at 0.5: φ = (1.0, −0.25).
         assert!(ar_wv(&[1.0, -0.25], 1.0, 10).is_none());
         assert!(ar_wv(&[0.1, 0.2, 0.3], 1.0, 10).is_none());
+    }
+
+    #[test]
+    fn the_jacobian_within_a_step_of_the_boundary_is_one_sided() {
+        use so_core::{Process, ProcessKind};
+        // φ₂ = −(1 − 5e−6): the step h = 1e−5·|φ₂| below it leaves the stationary domain.
+        let params = [0.5, -(1.0 - 5e-6), 1.0];
+        let process = Process::from_params(ProcessKind::Ar { p: 2 }, &params).unwrap();
+        let jac = crate::theory::wv_jacobian(&process, 8, 1.0).unwrap();
+        let h = 1e-5 * params[1].abs();
+        let mut up = params;
+        up[1] += h;
+        let shifted = Process::from_params(ProcessKind::Ar { p: 2 }, &up).unwrap();
+        let (a, b) = (
+            crate::theory::wv_theoretical(&shifted, 8, 1.0).unwrap(),
+            crate::theory::wv_theoretical(&process, 8, 1.0).unwrap(),
+        );
+        for j in 0..8 {
+            assert_eq!(jac[1][j], (a[j] - b[j]) / h, "level {}", j + 1);
+        }
     }
 }

@@ -38,8 +38,8 @@ fn av_within_support(gamma: &[f64], m: usize, support: usize) -> f64 {
         for i in (m + 1).saturating_sub(support).max(1)..m {
             sum += 2.0 * i as f64 * gamma[m - i];
         }
-        for i in 1..m.min(support) {
-            sum -= i as f64 * gamma[i];
+        for (i, g) in gamma.iter().enumerate().take(m.min(support)).skip(1) {
+            sum -= i as f64 * g;
         }
         for i in (2 * m + 1).saturating_sub(support).max(1)..m {
             sum -= i as f64 * gamma[2 * m - i];

@@ -19,7 +19,8 @@
 //! BI's τ bounds (which change the number of GM terms, a piecewise-constant map) they are
 //! central differences in the natural parameter with step
 //! $h = 10^{-5} \max(|\theta_p|, 10^{-3})$ (truncation $O(h^2) \approx 10^{-10}$ relative),
-//! documented fallback as docs/theory.md §5.5 allows.
+//! documented fallback as docs/theory.md §5.5 allows; one-sided where a step would leave the
+//! stationary domain (an AR(p) within h of its boundary).
 //!
 //! ```
 //! use so_core::Model;
@@ -187,9 +188,16 @@ pub fn wv_jacobian(
             q[p] += delta;
             wv_theoretical(&Process::from_params(process.kind(), &q)?, levels, dt)
         };
-        let (up, down) = (shifted(h)?, shifted(-h)?);
+        // Within h of the stationarity boundary (an AR(p) whose PACF is near ±1) one of the
+        // two steps leaves the domain: the one-sided difference on the other side, O(h).
+        let (up, down, span) = match (shifted(h), shifted(-h)) {
+            (Ok(up), Ok(down)) => (up, down, 2.0 * h),
+            (Ok(up), Err(_)) => (up, wv_theoretical(process, levels, dt)?, h),
+            (Err(_), Ok(down)) => (wv_theoretical(process, levels, dt)?, down, h),
+            (Err(e), Err(_)) => return Err(e),
+        };
         for (o, (u, d)) in out[p].iter_mut().zip(up.iter().zip(&down)) {
-            *o = (u - d) / (2.0 * h);
+            *o = (u - d) / span;
         }
     }
     Ok(out)
