@@ -11,9 +11,11 @@
 //! The section is written into docs/benchmarks.md under [`SECTION`]; `cargo xtask bench`
 //! keeps it when it rewrites the criterion table above it ([`keep_section`]).
 //!
-//! Hook: when crates/so-py ships [`SO_PY_HOOK`] (a Python script taking the row's input file,
-//! e.g. `so`'s overlapping ADEV through its Python package), it is timed with the venv's
-//! Python as an extra row next to allantools; nothing here depends on it.
+//! Python package: when crates/so-py ships [`SO_PY_HOOK`], the package is built into the venv
+//! (`maturin develop --release`) and the script times `sensor_orientation.allantools.oadev`
+//! against allantools' `oadev` inside one Python process, on the allantools row's file (one
+//! round per round here, the order alternating; the interpreter's start and imports, which
+//! dwarf the computation, are in neither figure). Its JSON line gives the row.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -28,7 +30,9 @@ pub const SECTION: &str = "## Side by side with the peers";
 /// Rounds of alternating measurements (medians of this many).
 const ROUNDS: usize = 3;
 
-/// The optional Python timing script of the so-py package (see the module doc).
+/// The so-py package's in-process timing script (see the module doc): `--input FILE
+/// --rounds 1 --start-with allantools|ours --json` prints one JSON line with `allantools_s`
+/// and `sensor_orientation_s`.
 pub const SO_PY_HOOK: &str = "crates/so-py/benches/peer_oadev.py";
 
 /// A peer figure quoted from elsewhere: (peer, seconds, peak memory, where and when).
@@ -68,8 +72,10 @@ pub const QUOTED: [(&str, Quoted); 3] = [
 /// What `so`'s command is compared with.
 #[derive(Debug, Clone)]
 enum Peer {
-    /// A Python script of benches/peers/ (or the so-py hook) on the row's input.
+    /// A Python script of benches/peers/ on the row's input.
     Python { name: String, script: PathBuf },
+    /// The so-py hook: both sides timed inside one Python process ([`SO_PY_HOOK`]).
+    InProcess { name: String },
     /// A quoted figure ([`QUOTED`]).
     Quoted(Quoted),
     /// Another `so` command on the same input (the ratio is then "× of it").
@@ -161,8 +167,9 @@ fn load_average() -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
-/// The venv under target/ with numpy, scipy and allantools (created on first use).
-fn python(target: &Path) -> Result<PathBuf> {
+/// The venv under target/ with numpy, scipy, allantools and maturin (created on first use),
+/// the so-py package built into it (release) when the tree ships [`SO_PY_HOOK`].
+fn python(root: &Path, target: &Path) -> Result<PathBuf> {
     let venv = target.join("peers-venv");
     let python = venv.join("bin/python");
     if !python.exists() {
@@ -174,12 +181,33 @@ fn python(target: &Path) -> Result<PathBuf> {
             .success();
         ensure!(ok, "python3 -m venv {} failed", venv.display());
     }
+    let packages = ["numpy", "scipy", "allantools", "maturin>=1.9.4,<2"];
     let ok = Command::new(&python)
-        .args(["-m", "pip", "install", "-q", "numpy", "scipy", "allantools"])
+        .args(["-m", "pip", "install", "-q"])
+        .args(packages)
         .status()
         .context("pip install")?
         .success();
-    ensure!(ok, "pip install numpy scipy allantools failed");
+    ensure!(ok, "pip install {} failed", packages.join(" "));
+    if root.join(SO_PY_HOOK).exists() {
+        let bin = venv.join("bin");
+        let path = std::env::join_paths(
+            std::iter::once(bin.clone()).chain(
+                std::env::var_os("PATH")
+                    .iter()
+                    .flat_map(std::env::split_paths),
+            ),
+        )?;
+        let ok = Command::new(bin.join("maturin"))
+            .args(["develop", "--release", "--quiet", "--manifest-path"])
+            .arg(root.join("crates/so-py/Cargo.toml"))
+            .env("VIRTUAL_ENV", &venv)
+            .env("PATH", &path)
+            .status()
+            .context("maturin develop")?
+            .success();
+        ensure!(ok, "maturin develop --release (crates/so-py) failed");
+    }
     Ok(python)
 }
 
@@ -354,11 +382,15 @@ fn rows(root: &Path, so: &Path, dir: &Path, full: bool) -> Result<Vec<Row>> {
         rows.insert(
             5,
             Row {
-                work: "overlapping ADEV octave, N = 10⁷, `so` from Python (so-py)".into(),
-                peer: script("allantools `oadev`", "oadev.py"),
+                work: "overlapping ADEV octave, N = 10⁷, in one Python process: \
+                       `sensor_orientation.allantools.oadev`"
+                    .into(),
+                peer: Peer::InProcess {
+                    name: "allantools `oadev`".into(),
+                },
                 so: Vec::new(),
                 input: "wnrw_1e7.f64".into(),
-                goal: "–".into(),
+                goal: "≥ 20×".into(),
             },
         );
     }
@@ -407,15 +439,16 @@ fn measure(
                     dir,
                 )?),
                 Peer::So { args, .. } => peer.push(time_command(so, args, dir)?),
+                Peer::InProcess { .. } => {
+                    let first = if round % 2 == 0 { "allantools" } else { "ours" };
+                    let (theirs, mine) = in_process(python, root, dir, &row.input, first)?;
+                    peer.push(theirs);
+                    ours.push(mine);
+                    continue;
+                }
                 Peer::Quoted(_) | Peer::None => {}
             }
-            if row.so.is_empty() {
-                // The so-py hook: `so` itself runs inside the venv's Python.
-                let hook = root.join(SO_PY_HOOK).display().to_string();
-                ours.push(time_command(python, &[hook, row.input.clone()], dir)?);
-            } else {
-                ours.push(time_command(so, &row.so, dir)?);
-            }
+            ours.push(time_command(so, &row.so, dir)?);
         }
     }
     let summary = |v: &Vec<Timing>| {
@@ -433,6 +466,44 @@ fn measure(
         .iter()
         .map(|(p, o)| (summary(p), summary(o)))
         .collect())
+}
+
+/// One round of the so-py hook: (allantools, sensor_orientation) seconds from its JSON line.
+fn in_process(
+    python: &Path,
+    root: &Path,
+    dir: &Path,
+    input: &str,
+    first: &str,
+) -> Result<(Timing, Timing)> {
+    let hook = root.join(SO_PY_HOOK);
+    let output = Command::new(python)
+        .arg(&hook)
+        .args(["--input", input, "--rounds", "1", "--start-with", first, "--json"])
+        .current_dir(dir)
+        .output()
+        .with_context(|| format!("running {}", hook.display()))?;
+    ensure!(
+        output.status.success(),
+        "{} failed: {}",
+        hook.display(),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let text = String::from_utf8_lossy(&output.stdout);
+    let line = text.lines().last().unwrap_or_default();
+    let summary: serde_json::Value =
+        serde_json::from_str(line).with_context(|| format!("{SO_PY_HOOK} printed {line:?}"))?;
+    let seconds = |key: &str| -> Result<Timing> {
+        let seconds = summary[key]
+            .as_f64()
+            .with_context(|| format!("{SO_PY_HOOK}: no {key} in {line}"))?;
+        Ok(Timing {
+            seconds,
+            peak_kb: None,
+            cpu: None,
+        })
+    };
+    Ok((seconds("allantools_s")?, seconds("sensor_orientation_s")?))
 }
 
 fn memory(kb: Option<u64>) -> String {
@@ -460,11 +531,12 @@ fn section(
          on {when}: whole commands, process start to exit, the release `so` binary and the \
          peers' Python scripts on the same raw f64 files (simulated by `so simulate`, in the page \
          cache); medians of {ROUNDS} rounds, each running a row's peer and then its `so` \
-         command; peak memory the largest resident set of the rounds, CPU the median user + \
-         system time. The machine's 2 cores are shared with other builds: the ratios to the \
-         Python peers, measured side by side, compare; the absolute times move with the load, \
-         and a quoted figure was measured at another load (its ratio is to this run's wall \
-         time).\n"
+         command (the so-py row alone times both functions inside one Python process, the \
+         order alternating by round); peak memory the largest resident set of the rounds, CPU \
+         the median user + system time. The machine's 2 cores are shared with other builds: \
+         the ratios to the Python peers, measured side by side, compare; the absolute times \
+         move with the load, and a quoted figure was measured at another load (its ratio is to \
+         this run's wall time).\n"
     );
     let _ = writeln!(
         out,
@@ -488,6 +560,10 @@ fn section(
             ),
             (Peer::Python { name, .. }, Some(p), Some(o)) => (
                 format!("{name}, {:.3} s{}", p.seconds, memory(p.peak_kb)),
+                format!("{:.1}×", p.seconds / o.seconds),
+            ),
+            (Peer::InProcess { name }, Some(p), Some(o)) => (
+                format!("{name} in the same process, {:.3} s", p.seconds),
                 format!("{:.1}×", p.seconds / o.seconds),
             ),
             (Peer::So { name, .. }, Some(p), Some(o)) => (
@@ -537,7 +613,7 @@ pub fn run(root: &Path, target: &Path, cargo: &str, machine: &str, full: bool) -
         .success();
     ensure!(built, "cargo build --release -p so-cli failed");
     let so = target.join("release/so");
-    let python = python(target)?;
+    let python = python(root, target)?;
     let dir = target.join("peers");
     std::fs::create_dir_all(&dir)?;
     let rows = rows(root, &so, &dir, full)?;

@@ -129,6 +129,14 @@ pub fn stream(args: &InputArgs) -> Result<Stream> {
     Ok(so_io::stream(&args.input, &options(args)?)?)
 }
 
+/// The input read in place when it is a plain raw f64 file ([`so_io::map_f64`]: its samples
+/// unchecked), with its sample rate; `None` otherwise, and then [`load`] it.
+pub fn map_f64(args: &InputArgs) -> Option<(so_io::MappedF64, f64)> {
+    let options = options(args).ok()?;
+    let map = so_io::map_f64(&args.input, &options)?;
+    Some((map, options.fs.unwrap_or(1.0)))
+}
+
 /// Every requested channel of the input, in memory.
 pub fn load(args: &InputArgs) -> Result<Loaded> {
     Ok(so_io::load(&args.input, &options(args)?)?)

@@ -4,7 +4,7 @@
 
 mod support;
 
-use support::{assert_bad_input, json, scratch_path, so};
+use support::{assert_bad_input, json, scratch_path, so, so_with_stdin};
 
 /// 2000 deterministic pseudo-random rate samples as text (no RNG dependency), in a file of
 /// the calling test's own (the tests run in parallel).
@@ -166,4 +166,45 @@ fn phase_with_missing_samples_under_allow_gaps() {
     // Without --allow-gaps, or for rate data, a NaN stays an input error.
     assert_bad_input(&so(&["av", &gpath, "--phase"]), "non-finite");
     assert_bad_input(&so(&["av", &gpath, "--allow-gaps"]), "non-finite");
+}
+
+#[test]
+fn a_raw_file_read_in_place_gives_what_the_loader_gives() {
+    // A plain .f64 file is analysed from its memory map, stdin through the loader: the same
+    // JSON, bit for bit; a NaN in the file still gets the loader's error naming the sample,
+    // or, for phase data under --allow-gaps, the gap-tolerant estimate.
+    let values: Vec<f64> = (0..3000u64)
+        .map(|i| (i.wrapping_mul(2_654_435_761) % 10_007) as f64 / 10_007.0 - 0.5)
+        .collect();
+    let raw = |v: &[f64]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
+    let path = scratch_path("av_grids", "inplace.f64");
+    std::fs::write(&path, raw(&values)).unwrap();
+    let path = path.to_string_lossy().into_owned();
+    for extra in [
+        &["--fs", "10"][..],
+        &["--kind", "modified", "--taus", "1,3,7"],
+        &["--phase"],
+    ] {
+        let mut args = vec!["av", "--json"];
+        args.extend_from_slice(extra);
+        let mapped = so(&[&args[..], &[path.as_str()]].concat());
+        let piped = so_with_stdin(
+            &[&args[..], &["--format", "f64", "-"]].concat(),
+            Some(&raw(&values)),
+        );
+        assert_eq!(json(&mapped), json(&piped), "{extra:?}");
+    }
+    let mut gappy = values.clone();
+    gappy[1234] = f64::NAN;
+    let gpath = scratch_path("av_grids", "inplace_nan.f64");
+    std::fs::write(&gpath, raw(&gappy)).unwrap();
+    let gpath = gpath.to_string_lossy().into_owned();
+    assert_bad_input(&so(&["av", &gpath]), "1234");
+    let v = json(&so(&["av", &gpath, "--phase", "--allow-gaps", "--json"]));
+    assert!(
+        v["warnings"]
+            .to_string()
+            .contains("1 of 3000 samples missing"),
+        "{v}"
+    );
 }

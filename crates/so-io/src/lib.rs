@@ -36,9 +36,10 @@ mod text;
 pub mod time;
 
 pub use error::IoError;
+pub use raw::MappedF64;
 pub use stream::{
     CHUNK, Compression, Format, Loaded, Options, Series, Stream, UNIT_SCALE_RANGE, check_fs,
-    check_length, load, resolve, stream,
+    check_length, load, map_f64, resolve, stream,
 };
 pub use time::{TimeCheck, TimeReport};
 

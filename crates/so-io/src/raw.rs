@@ -3,7 +3,7 @@
 use std::fs::File;
 use std::io::{self, Read};
 
-use memmap2::Mmap;
+use memmap2::{Mmap, MmapOptions};
 
 use crate::IoError;
 use crate::stream::{ChunkSource, Compression, open_reader};
@@ -147,4 +147,40 @@ pub(crate) fn open(path: &str, width: usize) -> Result<Box<dyn ChunkSource>, IoE
         width,
         position: 0,
     }))
+}
+
+/// A raw little-endian f64 file read in place through a read-only memory map: the samples
+/// are the file's bytes, no copy of the record is made (see [`crate::map_f64`]).
+pub struct MappedF64 {
+    name: String,
+    map: Mmap,
+}
+
+impl MappedF64 {
+    /// The channel name (the file stem, as [`crate::load`] names it).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The samples as stored: neither checked finite nor scaled.
+    pub fn samples(&self) -> &[f64] {
+        // SAFETY: `mapped` checked that the map starts 8-byte aligned, that its length is a
+        // whole number of samples and that the host is little-endian (the file's byte
+        // order); every bit pattern is an f64; the map lives as long as the borrow.
+        unsafe { std::slice::from_raw_parts(self.map.as_ptr().cast::<f64>(), self.map.len() / 8) }
+    }
+}
+
+/// `path` mapped as f64 samples, or `None` when it cannot be read in place (not a file, not
+/// a whole number of samples, unaligned, a big-endian host).
+pub(crate) fn mapped(path: &str, name: String) -> Option<MappedF64> {
+    if cfg!(target_endian = "big") {
+        return None;
+    }
+    let file = File::open(path).ok()?;
+    // SAFETY: as in `open`: read-only and private; a file truncated by another process while
+    // it is read would fault, the documented risk of memory mapping. `populate` maps the
+    // page-cache pages up front (one call instead of a fault per few pages).
+    let map = unsafe { MmapOptions::new().populate().map(&file) }.ok()?;
+    (map.len() % 8 == 0 && map.as_ptr().align_offset(8) == 0).then_some(MappedF64 { name, map })
 }

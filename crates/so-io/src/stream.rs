@@ -518,6 +518,26 @@ fn reject_text_options(options: &Options) -> Result<(), IoError> {
     Ok(())
 }
 
+/// `path` read in place when it is a plain raw f64 file — not standard input, not
+/// compressed, no unit scale, no column options, at least two samples — so that a caller
+/// reading the record once needs no copy of it. The samples are not checked: a caller that
+/// meets a non-finite one (or any other refusal) loads the input with [`load`], which reports
+/// it as every command does. `None` in every other case, errors included, for the same reason.
+pub fn map_f64(path: &str, options: &Options) -> Option<raw::MappedF64> {
+    let (path, format) = resolve(path, options).ok()?;
+    let plain = format == Format::F64
+        && path != "-"
+        && Compression::of_path(&path).0 == Compression::None
+        && options.unit_scale == 1.0
+        && reject_text_options(options).is_ok();
+    if !plain {
+        return None;
+    }
+    let map = raw::mapped(&path, raw_name(&path))?;
+    check_length(map.name(), map.samples().len()).ok()?;
+    Some(map)
+}
+
 /// Loads every requested channel of `path` into memory (raw files through a memory map).
 ///
 /// # Errors

@@ -3,7 +3,7 @@
 
 mod support;
 
-use so_io::{IoError, Options, load, stream};
+use so_io::{IoError, Options, load, map_f64, stream};
 
 fn scratch(name: &str, bytes: &[u8]) -> String {
     support::scratch("readers", name, bytes)
@@ -38,6 +38,53 @@ fn raw_files_read_back_bit_for_bit_in_chunks() {
         .collect();
     let loaded = load(&scratch("rec.f32", &f32s), &Options::default()).unwrap();
     assert_eq!(loaded.channels[0].values, [1.5, -2.25]);
+}
+
+#[test]
+fn a_plain_raw_file_is_read_in_place_as_load_reads_it() {
+    // map_f64 must give the samples `load` gives, bit for bit, NaN included (it checks
+    // nothing), and decline every input it cannot read in place, so the caller loads it.
+    let values = [0.1, -1e300, f64::NAN, 5e-324, 2.0 / 3.0];
+    let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+    let path = scratch("plain.f64", &bytes);
+    let map = map_f64(&path, &Options::default()).expect("a plain raw file maps");
+    assert_eq!(map.name(), "plain");
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(map.samples()), bits(&values));
+    let finite = [0.1f64, -1e300, 5e-324];
+    let finite_bytes: Vec<u8> = finite.iter().flat_map(|v| v.to_le_bytes()).collect();
+    let finite_path = scratch("finite.f64", &finite_bytes);
+    let loaded = load(&finite_path, &Options::default()).unwrap();
+    let mapped = map_f64(&finite_path, &Options::default()).unwrap();
+    assert_eq!(bits(mapped.samples()), bits(&loaded.channels[0].values));
+    let scaled = Options {
+        unit_scale: 2.0,
+        ..Options::default()
+    };
+    let column = Options {
+        columns: vec!["a".into()],
+        ..Options::default()
+    };
+    assert!(map_f64(&path, &scaled).is_none());
+    assert!(map_f64(&path, &column).is_none());
+    assert!(map_f64("-", &Options::default()).is_none());
+    assert!(map_f64(&scratch("plain.f64.gz", &bytes), &Options::default()).is_none());
+    let f32s: Vec<u8> = [1.5f32, -2.25]
+        .iter()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    assert!(map_f64(&scratch("plain.f32", &f32s), &Options::default()).is_none());
+    for (name, bytes) in [
+        ("one.f64", &bytes[..8]),
+        ("cut.f64", &bytes[..12]),
+        ("none.f64", &[][..]),
+    ] {
+        assert!(
+            map_f64(&scratch(name, bytes), &Options::default()).is_none(),
+            "{name}"
+        );
+    }
+    assert!(map_f64("/nonexistent/x.f64", &Options::default()).is_none());
 }
 
 #[test]

@@ -1,15 +1,17 @@
 //! The Allan-variance family: the full analysis ([`allan`]: EDF, noise identification,
 //! intervals) and the bare deviations of allantools' functions ([`allan_dev`], [`gradev`]).
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
-use numpy::PyReadonlyArray1;
+use numpy::{PyReadonlyArray1, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use so_core::Model;
+use so_wavelet::WaveletError;
 use so_wavelet::allan::gaps::allan_with_gaps;
 use so_wavelet::allan::{
-    AllanKind, AllanParams, AllanResult, CiMethod, DataType, NoiseModel, TauGrid, allan,
+    AllanKind, AllanParams, AllanResult, CiMethod, DataType, Estimate, NoiseModel, TauGrid,
+    allan_of_phase, phase_into, variances_into,
 };
 
 use crate::convert::{samples, set_column};
@@ -130,15 +132,54 @@ pub fn allan_analysis<'py>(
         noise: parse_noise(noise)?,
         ci_method: parse_ci_method(ci_method)?,
     };
-    let x = samples(&data)?;
-    let r = py(py_.detach(|| {
-        if gaps {
-            allan_with_gaps(&x, &params)
-        } else {
-            allan(&x, &params)
-        }
-    }))?;
+    let r = if gaps {
+        let x = samples(&data)?;
+        py(py_.detach(|| allan_with_gaps(&x, &params)))?
+    } else {
+        analyse(py_, &data, &params)?
+    };
     result_dict(py_, &r)
+}
+
+/// The phase workspace reused by successive calls (it keeps the allocation of the largest
+/// record analysed so far, 8 bytes per sample).
+///
+/// Why: a fresh 80 MB buffer (10⁷ samples) faults its pages in on first write, which on a
+/// virtual machine costs as much as the whole analysis; a reused one is already mapped.
+static PHASE: Mutex<Vec<f64>> = Mutex::new(Vec::new());
+
+/// `compute` on the phase of a numpy array, without copying the array: the phase pass
+/// ([`phase_into`]) reads it while the GIL is held (no Python code can change it meanwhile),
+/// into the module's workspace ([`PHASE`], or a fresh buffer when another thread holds it);
+/// `compute` then runs with the GIL released.
+fn with_phase<T: Send>(
+    py_: Python<'_>,
+    data: &PyReadonlyArray1<'_, f64>,
+    params: &AllanParams,
+    compute: impl FnOnce(&[f64]) -> Result<T, WaveletError> + Send,
+) -> PyResult<T> {
+    let mut shared = PHASE.try_lock().ok();
+    let mut own = Vec::new();
+    let phase: &mut Vec<f64> = match shared.as_deref_mut() {
+        Some(workspace) => workspace,
+        None => &mut own,
+    };
+    match data.as_slice() {
+        Ok(contiguous) => py(phase_into(contiguous, params, phase))?,
+        Err(_) => py(phase_into(&samples(data)?, params, phase))?,
+    }
+    let phase = &*phase;
+    py(py_.detach(|| compute(phase)))
+}
+
+/// [`so_wavelet::allan::allan`] on a numpy array, through [`with_phase`].
+fn analyse(
+    py_: Python<'_>,
+    data: &PyReadonlyArray1<'_, f64>,
+    params: &AllanParams,
+) -> PyResult<AllanResult> {
+    let n = data.len();
+    with_phase(py_, data, params, |phase| allan_of_phase(phase, n, params))
 }
 
 /// The phase length the estimators see: N + 1 for rate data, N for phase data.
@@ -160,7 +201,8 @@ fn usable(kind: AllanKind, n_phase: usize, ms: &[usize]) -> Vec<usize> {
 }
 
 /// Deviations (no intervals) at the usable cluster sizes of `ms`: `m`, `tau` (Theo1's is
-/// 0.75·m·τ₀), `dev`, `n`; for the drop-in functions of `sensor_orientation.allantools`.
+/// 0.75·m·τ₀), `adev`, `n_terms`; for the drop-in functions of `sensor_orientation.allantools`
+/// (the bare estimates: no noise identification, EDF or interval is computed).
 #[pyfunction]
 pub fn allan_dev<'py>(
     py_: Python<'py>,
@@ -172,19 +214,40 @@ pub fn allan_dev<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let kind = parse_kind(kind)?;
     let data_type = parse_data_type(data_type)?;
-    let x = samples(&data)?;
-    let ms = usable(kind, phase_points(x.len(), data_type), &ms);
     let params = AllanParams {
         kind,
-        taus: TauGrid::List(ms),
+        taus: TauGrid::List(usable(kind, phase_points(data.len(), data_type), &ms)),
         data_type,
         dt,
-        // The α is not used by a deviation; a given one skips the identification pass.
-        noise: NoiseModel::Alpha(0),
         ..AllanParams::default()
     };
-    let r = py(py_.detach(|| allan(&x, &params)))?;
-    result_dict(py_, &r)
+    let (ms, est) = with_phase(py_, &data, &params, |phase| {
+        // The checks of `so av` (no usable cluster size: a record too short for the kind).
+        let (ms, _) = params.taus.plan(kind, phase.len(), dt)?;
+        let mut est = vec![
+            Estimate {
+                var: 0.0,
+                n_terms: 0
+            };
+            ms.len()
+        ];
+        variances_into(kind, phase, dt, &ms, &mut est)?;
+        match ms.iter().zip(&est).find(|(_, e)| !e.var.is_finite()) {
+            Some((m, e)) => Err(WaveletError::Overflow {
+                what: "variance",
+                at: format!("m = {m}"),
+                value: e.var,
+            }),
+            None => Ok((ms, est)),
+        }
+    })?;
+    let d = PyDict::new(py_);
+    let pairs: Vec<(usize, Estimate)> = ms.iter().copied().zip(est).collect();
+    set_column(&d, "m", &pairs, |p| p.0 as f64)?;
+    set_column(&d, "tau", &pairs, |p| kind.tau_factor() * p.0 as f64 * dt)?;
+    set_column(&d, "adev", &pairs, |p| p.1.var.sqrt())?;
+    set_column(&d, "n_terms", &pairs, |p| p.1.n_terms as f64)?;
+    Ok(d)
 }
 
 /// allantools' `gradev`: the overlapping ADEV of phase data with NaN gaps, with χ² bounds

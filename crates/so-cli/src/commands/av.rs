@@ -10,9 +10,12 @@ use anyhow::Result;
 use clap::{Args, ValueEnum};
 use serde_json::{Map, Value, json};
 use so_core::Model;
+use so_wavelet::WaveletError;
 use so_wavelet::allan::drift::{Drift, DriftFit, remove_drift};
 use so_wavelet::allan::gaps::allan_with_gaps;
-use so_wavelet::allan::{AllanKind, AllanParams, CiMethod, DataType, NoiseModel, TauGrid, allan};
+use so_wavelet::allan::{
+    AllanKind, AllanParams, AllanResult, CiMethod, DataType, NoiseModel, TauGrid, allan,
+};
 use so_wavelet::theory::model_av;
 
 use crate::commands::channels::{self, ChannelReport};
@@ -95,7 +98,7 @@ pub struct AvArgs {
     model: Option<String>,
 }
 
-use crate::input::InputArgs;
+use crate::input::{self, InputArgs};
 
 /// Runs `so av`.
 pub fn run(args: &AvArgs, json: bool) -> Result<()> {
@@ -119,41 +122,27 @@ pub fn run(args: &AvArgs, json: bool) -> Result<()> {
     // overlapping AVAR); everywhere else the input layer refuses them.
     let mut input = args.input.clone();
     input.nan_is_gap = args.phase && args.input.allow_gaps;
-    channels::run(&input, json, |series, fs| {
-        let params = AllanParams {
-            kind,
-            taus: taus.clone(),
-            data_type: if args.phase {
-                DataType::Phase
-            } else {
-                DataType::Rate
-            },
-            dt: 1.0 / fs,
-            ci_level: args.ci,
-            noise: noise.clone(),
-            ci_method: match args.ci_method {
-                Ci::ChiSquare => CiMethod::ChiSquare,
-                Ci::ChiSquareDiscrete => CiMethod::ChiSquareDiscrete,
-                Ci::Gaussian => CiMethod::Gaussian,
-            },
-        };
-        let (detrended, drift_fit) = match args.drift {
-            Some(d) => {
-                let model = match d {
-                    DriftArg::Linear => Drift::Linear,
-                    DriftArg::Log => Drift::Log,
-                };
-                let (v, fit) = remove_drift(&series.values, params.data_type, params.dt, model)?;
-                (Some(v), Some(fit))
-            }
-            None => (None, None),
-        };
-        let values = detrended.as_deref().unwrap_or(&series.values);
-        let result = if values.iter().any(|v| v.is_nan()) {
-            allan_with_gaps(values, &params)?
+    let params = |fs: f64| AllanParams {
+        kind,
+        taus: taus.clone(),
+        data_type: if args.phase {
+            DataType::Phase
         } else {
-            allan(values, &params)?
-        };
+            DataType::Rate
+        },
+        dt: 1.0 / fs,
+        ci_level: args.ci,
+        noise: noise.clone(),
+        ci_method: match args.ci_method {
+            Ci::ChiSquare => CiMethod::ChiSquare,
+            Ci::ChiSquareDiscrete => CiMethod::ChiSquareDiscrete,
+            Ci::Gaussian => CiMethod::Gaussian,
+        },
+    };
+    let report = |result: AllanResult,
+                  drift_fit: Option<DriftFit>,
+                  fs: f64|
+     -> Result<ChannelReport> {
         let mut warnings = result.warnings.clone();
         let theory: Option<Vec<f64>> = match (&model, kind) {
             (Some(model), AllanKind::Overlapping | AllanKind::Standard) if !args.phase => Some(
@@ -235,6 +224,42 @@ pub fn run(args: &AvArgs, json: bool) -> Result<()> {
             table,
             warnings,
         })
+    };
+    // A plain raw f64 file is analysed in place, without a copy of the record (at 10⁷
+    // samples the copy's fresh pages cost as much as the analysis); a sample the estimators
+    // refuse sends it through the loader, which names it (or takes it as a gap).
+    if args.drift.is_none()
+        && let Some((map, fs)) = input::map_f64(&input)
+    {
+        match allan(map.samples(), &params(fs)) {
+            Ok(result) => {
+                let n = map.samples().len() as u64;
+                return channels::print_one(n, fs, Vec::new(), report(result, None, fs)?, json);
+            }
+            Err(WaveletError::NonFinite { .. }) => {}
+            Err(e) => return Err(e.into()),
+        }
+    }
+    channels::run(&input, json, |series, fs| {
+        let params = params(fs);
+        let (detrended, drift_fit) = match args.drift {
+            Some(d) => {
+                let model = match d {
+                    DriftArg::Linear => Drift::Linear,
+                    DriftArg::Log => Drift::Log,
+                };
+                let (v, fit) = remove_drift(&series.values, params.data_type, params.dt, model)?;
+                (Some(v), Some(fit))
+            }
+            None => (None, None),
+        };
+        let values = detrended.as_deref().unwrap_or(&series.values);
+        let result = if values.iter().any(|v| v.is_nan()) {
+            allan_with_gaps(values, &params)?
+        } else {
+            allan(values, &params)?
+        };
+        report(result, drift_fit, fs)
     })
 }
 

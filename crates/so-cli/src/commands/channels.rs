@@ -33,13 +33,7 @@ pub fn run(
     let n = loaded.channels[0].values.len() as u64;
     if loaded.channels.len() == 1 {
         let report = reports.into_iter().next().expect("one channel");
-        let mut warnings = loaded.warnings;
-        warnings.extend(report.warnings);
-        return if json {
-            output::print_json(n, loaded.fs, &warnings, report.fields)
-        } else {
-            output::print_rows(&report.table, &warnings)
-        };
+        return print_one(n, loaded.fs, loaded.warnings, report, json);
     }
     if json {
         let mut channels = Map::new();
@@ -66,4 +60,21 @@ pub fn run(
         println!();
     }
     output::print_rows(&[], &loaded.warnings)
+}
+
+/// Prints the report of a single-channel input of `n` samples at `fs`, after the input's
+/// own `warnings`.
+pub fn print_one(
+    n: u64,
+    fs: f64,
+    mut warnings: Vec<String>,
+    report: ChannelReport,
+    json: bool,
+) -> Result<()> {
+    warnings.extend(report.warnings);
+    if json {
+        output::print_json(n, fs, &warnings, report.fields)
+    } else {
+        output::print_rows(&report.table, &warnings)
+    }
 }

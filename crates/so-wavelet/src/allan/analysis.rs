@@ -12,7 +12,7 @@ use crate::allan::edf::{EdfMethod, clamp_alpha, edf_with, has_edf};
 use crate::allan::estimator::{Estimate, variances_into};
 use crate::allan::model_edf::ModelEdf;
 use crate::allan::noise_id::{MIN_POINTS, NoiseId, identify_noise, identify_noise_into};
-use crate::allan::phase::{check_dt, phase_undetrended, to_phase};
+use crate::allan::phase::{check_dt, phase_undetrended, to_phase_into};
 use crate::allan::{AllanKind, DataType, TauGrid};
 
 /// Stable32's default confidence level (1-σ, erf(1/√2) rounded as Stable32 prints it).
@@ -163,16 +163,44 @@ pub struct AllanResult {
 /// Errors: non-finite sample, Δt ≤ 0, level outside (0, 1), a listed m out of range, a
 /// record too short for the kind.
 pub fn allan(data: &[f64], params: &AllanParams) -> Result<AllanResult, WaveletError> {
-    params.check()?;
-    let kind = params.kind;
-    let phase = if matches!(kind, AllanKind::Mtie | AllanKind::TieRms)
+    let mut phase = Vec::new();
+    phase_into(data, params, &mut phase)?;
+    allan_of_phase(&phase, data.len(), params)
+}
+
+/// The phase series [`allan`] analyses, written into `phase` (resized; its allocation kept
+/// when it has room, so a workspace reused across records faults in no fresh pages): the
+/// detrended phase of [`to_phase_into`], or for MTIE and TIE rms of phase data the phase
+/// minus its first value only.
+///
+/// Errors: Δt ≤ 0, a non-finite sample ([`WaveletError::NonFinite`]).
+pub fn phase_into(
+    data: &[f64],
+    params: &AllanParams,
+    phase: &mut Vec<f64>,
+) -> Result<(), WaveletError> {
+    check_dt(params.dt)?;
+    if matches!(params.kind, AllanKind::Mtie | AllanKind::TieRms)
         && params.data_type == DataType::Phase
     {
-        check_dt(params.dt)?;
-        phase_undetrended(data)?
+        *phase = phase_undetrended(data)?;
+        Ok(())
     } else {
-        to_phase(data, params.data_type, params.dt)?
-    };
+        to_phase_into(data, params.data_type, params.dt, phase)
+    }
+}
+
+/// [`allan`] from the phase of [`phase_into`] of `n` samples (the split lets a caller form
+/// the phase from memory it may only read briefly, e.g. a Python buffer under the GIL).
+///
+/// Errors: as [`allan`], but for the sample checks [`phase_into`] made.
+pub fn allan_of_phase(
+    phase: &[f64],
+    n: usize,
+    params: &AllanParams,
+) -> Result<AllanResult, WaveletError> {
+    params.check()?;
+    let kind = params.kind;
     let (ms, skipped) = params.taus.plan(kind, phase.len(), params.dt)?;
     let mut est = vec![
         Estimate {
@@ -195,12 +223,12 @@ pub fn allan(data: &[f64], params: &AllanParams) -> Result<AllanResult, WaveletE
     // at once (each is itself parallel).
     let d_max = kind.difference_order();
     let (estimated, ids) = rayon::join(
-        || variances_into(kind, &phase, params.dt, &ms, &mut est),
+        || variances_into(kind, phase, params.dt, &ms, &mut est),
         || match params.noise {
             NoiseModel::Alpha(_) => Ok(Vec::new()),
             NoiseModel::Identify | NoiseModel::IdentifyRobust | NoiseModel::Model(_) => {
                 let mut ids = vec![None; ms.len()];
-                identify_noise_into(&phase, params.data_type, &ms, d_max, &mut ids).map(|()| ids)
+                identify_noise_into(phase, params.data_type, &ms, d_max, &mut ids).map(|()| ids)
             }
         },
     );
@@ -216,11 +244,11 @@ pub fn allan(data: &[f64], params: &AllanParams) -> Result<AllanResult, WaveletE
     let mut alphas: Vec<AlphaChoice> = match params.noise {
         NoiseModel::Alpha(a) => ms.iter().map(|_| (a, AlphaSource::Given, None)).collect(),
         NoiseModel::Identify | NoiseModel::IdentifyRobust | NoiseModel::Model(_) => {
-            identify_alphas(&phase, &ms, &est, &ids, &mut warnings)?
+            identify_alphas(phase, &ms, &est, &ids, &mut warnings)?
         }
     };
     let references = match params.noise {
-        NoiseModel::IdentifyRobust => reference_alphas(&phase, params.data_type, d_max),
+        NoiseModel::IdentifyRobust => reference_alphas(phase, params.data_type, d_max),
         _ => Vec::new(),
     };
 
@@ -302,7 +330,7 @@ pub fn allan(data: &[f64], params: &AllanParams) -> Result<AllanResult, WaveletE
             "noise exponent outside the range the {kind} EDF is defined for at m = {clamped:?}; clamped"
         ));
     }
-    Ok(AllanResult::new(data.len(), params, points, warnings))
+    Ok(AllanResult::new(n, params, points, warnings))
 }
 
 impl AllanResult {

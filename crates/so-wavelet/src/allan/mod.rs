@@ -43,7 +43,7 @@ mod total_family;
 
 pub use analysis::{
     AllanParams, AllanPoint, AllanResult, AlphaSource, CiMethod, DEFAULT_CI_LEVEL, NoiseModel,
-    allan,
+    allan, allan_of_phase, phase_into,
 };
 pub use estimator::{Estimate, variance_from_phase, variances_into};
 pub use grid::TauGrid;
