@@ -13,9 +13,11 @@
 //!
 //! Python package: when crates/so-py ships [`SO_PY_HOOK`], the package is built into the venv
 //! (`maturin develop --release`) and the script times `sensor_orientation.allantools.oadev`
-//! against allantools' `oadev` inside one Python process, on the allantools row's file (one
-//! round per round here, the order alternating; the interpreter's start and imports, which
-//! dwarf the computation, are in neither figure). Its JSON line gives the row.
+//! against allantools' `oadev` inside one Python process, on the allantools row's file: per
+//! round here one process of [`HOOK_ROUNDS`] alternating calls of each (the first call of a
+//! process, which pays for fresh memory on both sides, is one of them), its medians in its
+//! JSON line; the interpreter's start and imports, which dwarf the computation, are in
+//! neither figure.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -31,9 +33,12 @@ pub const SECTION: &str = "## Side by side with the peers";
 const ROUNDS: usize = 3;
 
 /// The so-py package's in-process timing script (see the module doc): `--input FILE
-/// --rounds 1 --start-with allantools|ours --json` prints one JSON line with `allantools_s`
-/// and `sensor_orientation_s`.
+/// --rounds R --start-with allantools|ours --json` prints, last, one JSON line with the
+/// medians `allantools_s` and `sensor_orientation_s`.
 pub const SO_PY_HOOK: &str = "crates/so-py/benches/peer_oadev.py";
+
+/// Calls of each side per process of the so-py hook.
+const HOOK_ROUNDS: &str = "3";
 
 /// A peer figure quoted from elsewhere: (peer, seconds, peak memory, where and when).
 pub type Quoted = (&'static str, f64, Option<&'static str>, &'static str);
@@ -468,7 +473,8 @@ fn measure(
         .collect())
 }
 
-/// One round of the so-py hook: (allantools, sensor_orientation) seconds from its JSON line.
+/// One process of the so-py hook: the medians (allantools, sensor_orientation) in seconds
+/// from its JSON line.
 fn in_process(
     python: &Path,
     root: &Path,
@@ -479,7 +485,15 @@ fn in_process(
     let hook = root.join(SO_PY_HOOK);
     let output = Command::new(python)
         .arg(&hook)
-        .args(["--input", input, "--rounds", "1", "--start-with", first, "--json"])
+        .args([
+            "--input",
+            input,
+            "--rounds",
+            HOOK_ROUNDS,
+            "--start-with",
+            first,
+            "--json",
+        ])
         .current_dir(dir)
         .output()
         .with_context(|| format!("running {}", hook.display()))?;
@@ -531,8 +545,9 @@ fn section(
          on {when}: whole commands, process start to exit, the release `so` binary and the \
          peers' Python scripts on the same raw f64 files (simulated by `so simulate`, in the page \
          cache); medians of {ROUNDS} rounds, each running a row's peer and then its `so` \
-         command (the so-py row alone times both functions inside one Python process, the \
-         order alternating by round); peak memory the largest resident set of the rounds, CPU \
+         command (the so-py row alone times both functions inside one Python process, \
+         {HOOK_ROUNDS} alternating calls each, first calls included, the median of those per \
+         round); peak memory the largest resident set of the rounds, CPU \
          the median user + system time. The machine's 2 cores are shared with other builds: \
          the ratios to the Python peers, measured side by side, compare; the absolute times \
          move with the load, and a quoted figure was measured at another load (its ratio is to \

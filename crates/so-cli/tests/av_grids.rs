@@ -163,9 +163,12 @@ fn phase_with_missing_samples_under_allow_gaps() {
             .to_string()
             .contains("40 of 2000 samples missing")
     );
-    // Without --allow-gaps, or for rate data, a NaN stays an input error.
+    // As rate data, a term is complete when its 2m rates are: 40 gaps 50 apart leave
+    // 1999 − 2·40 terms at m = 1. Without --allow-gaps a NaN stays an input error.
+    let v = json(&so(&["av", &gpath, "--allow-gaps", "--json"]));
+    assert_eq!(v["points"][0]["terms"].as_u64(), Some(1999 - 2 * 40));
     assert_bad_input(&so(&["av", &gpath, "--phase"]), "non-finite");
-    assert_bad_input(&so(&["av", &gpath, "--allow-gaps"]), "non-finite");
+    assert_bad_input(&so(&["av", &gpath]), "non-finite");
 }
 
 #[test]

@@ -91,6 +91,36 @@ def test_gradev_on_gapped_phase():
     assert rel(sat.gradev(clean)[1], sat.oadev(clean)[1]) < 1e-13
 
 
+def test_rate_gaps_against_allantools():
+    # Rate data with NaN (so av --allow-gaps): the terms whose 2m rates are all present, i.e.
+    # the gap-free stretches pooled by term count. Each stretch against allantools' oadev of
+    # frequency data, and with leading and trailing gaps only (which allantools trims), the
+    # same terms as allantools' gradev of frequency data.
+    y = series("freq", 3000, seed=17)
+    gappy = y.copy()
+    cuts = [0, 1, 2, 700, 1500, 1501, 2999]
+    gappy[cuts] = np.nan
+    stretches = [y[3:700], y[701:1500], y[1502:2999]]
+    ms = [1, 2, 4, 8, 16, 64, 256]
+    got = so.avar(gappy, 1.0, taus=ms, noise=0, gaps=True)
+    assert np.array_equal(got.m, ms)
+    for m, avar, n_terms in zip(got.m, got.avar, got.n_terms):
+        total, count = 0.0, 0
+        for s in stretches:
+            _, dev, _, ns = at.oadev(s, rate=1.0, data_type="freq", taus=[m])
+            if len(ns):
+                total += dev[0] ** 2 * ns[0]
+                count += int(ns[0])
+        assert n_terms == count, m
+        assert abs(avar / (total / count) - 1.0) < TOL, m
+    trimmed = y.copy()
+    trimmed[[0, 1, 2, 2999]] = np.nan
+    want = at.gradev(trimmed, rate=1.0, data_type="freq", taus="octave")
+    got = so.avar(trimmed, 1.0, taus=[int(t) for t in want[0]], noise=0, gaps=True)
+    assert np.array_equal(got.n_terms, want[3])
+    assert rel(got.adev, want[1]) < TOL
+
+
 def test_conversions_equal_allantools():
     y = series("freq", 1000, seed=11) + 1e-3
     assert rel(sat.frequency2phase(y, 8.0), at.frequency2phase(y, 8.0)) < 1e-12

@@ -118,10 +118,10 @@ pub fn run(args: &AvArgs, json: bool) -> Result<()> {
             NoiseId::Robust => NoiseModel::IdentifyRobust,
         },
     };
-    // Missing samples (NaN) are gaps for phase data under --allow-gaps (the gap-tolerant
-    // overlapping AVAR); everywhere else the input layer refuses them.
+    // Missing samples (NaN) are gaps under --allow-gaps (the gap-tolerant overlapping AVAR
+    // of phase or rate data); without it the input layer refuses them.
     let mut input = args.input.clone();
-    input.nan_is_gap = args.phase && args.input.allow_gaps;
+    input.nan_is_gap = args.input.allow_gaps;
     let params = |fs: f64| AllanParams {
         kind,
         taus: taus.clone(),

@@ -77,8 +77,11 @@ def avar(x, fs=1.0, kind="overlapping", taus="octave", tau=None, data_type="rate
     χ² interval on the variance (Greenhall–Riley EDF). noise: None (α identified per τ as
     Stable32 does), "robust", an integer α of S_y ∝ f^α, or a valued model spec (the exact
     EDF under that model). ci_method: "chi-square", "chi-square-discrete", "gaussian".
-    gaps: phase data may hold NaN for missing samples (the overlapping AVAR over the complete
-    second differences, allantools' gradev; ``so av --phase --allow-gaps``).
+    gaps: the data may hold NaN for missing samples (the overlapping AVAR over the complete
+    second differences, ``so av --allow-gaps``): of phase data, a term is complete when its
+    three points are (allantools' gradev); of rate data, when none of its 2m rates is
+    missing (the gap-free stretches pooled; allantools' gradev of frequency data keeps only
+    the record before the first inner gap).
     Returns an :class:`AllanResult`.
     """
     grid, seconds = (tau, True) if tau is not None else (taus, False)
