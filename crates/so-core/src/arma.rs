@@ -42,6 +42,35 @@ pub fn ar_to_pacf(phi: &[f64]) -> Option<Vec<f64>> {
     Some(pacf)
 }
 
+/// The e-folding time, in samples, of an AR(p) autocovariance's envelope: −1/ln max_i |z_i|
+/// over the inverse roots z_i (the eigenvalues of the companion matrix); a ring-down of that
+/// many samples for complex roots. 0 for φ = 0, ∞ on or beyond the unit circle.
+pub fn ring_down_samples(phi: &[f64]) -> f64 {
+    let p = phi.len();
+    if p == 0 {
+        return 0.0;
+    }
+    let companion = nalgebra::DMatrix::from_fn(p, p, |i, j| {
+        if i == 0 {
+            phi[j]
+        } else if i == j + 1 {
+            1.0
+        } else {
+            0.0
+        }
+    });
+    let modulus = companion
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max);
+    if modulus >= 1.0 {
+        f64::INFINITY
+    } else {
+        -1.0 / modulus.ln()
+    }
+}
+
 /// True when the AR polynomial $1 - \sum_i \phi_i z^i$ has all its roots outside the unit circle.
 pub fn is_stationary(phi: &[f64]) -> bool {
     ar_to_pacf(phi).is_some()
@@ -207,5 +236,15 @@ mod tests {
             assert_eq!(g[k], phi[0] * g[k - 1] + phi[1] * g[k - 2]);
         }
         assert!(g[first_zero - 1].abs() <= 1e-39 * g[0]);
+    }
+
+    #[test]
+    fn ring_down_is_the_envelope_of_the_largest_root() {
+        let (r, w) = (0.935f64, 1.3f64);
+        let t = ring_down_samples(&[2.0 * r * w.cos(), -r * r]);
+        assert!((t + 1.0 / r.ln()).abs() < 1e-9 * t, "{t}");
+        assert!((ring_down_samples(&[0.5]) - 1.0 / 2f64.ln()).abs() < 1e-12);
+        assert_eq!(ring_down_samples(&[0.0, 0.0]), 0.0);
+        assert_eq!(ring_down_samples(&[1.0]), f64::INFINITY);
     }
 }

@@ -315,8 +315,9 @@ impl fmt::Display for FitWarning {
 #[derive(Debug, Clone, PartialEq)]
 pub struct KalibrNoise {
     /// `*_noise_density` = N = sqrt(σ²·Δt) (u/√Hz), σ² the white part: WN plus the
-    /// low-frequency equivalent of every correlated term with correlation time at most Δt
-    /// ([`crate::equivalence::white_equivalent`]); `None` without such a part.
+    /// low-frequency equivalent of every correlated term with correlation time at most Δt (or
+    /// the bound of [`GmwmFit::kalibr_white_within`]; an AR(p)'s is its envelope's e-folding
+    /// time) ([`crate::equivalence::white_equivalent`]); `None` without such a part.
     pub noise_density: Option<f64>,
     /// `*_random_walk` = K = sqrt(γ²/Δt) (u·√Hz/s), γ² the random-walk part: RW plus every AR1
     /// or GM whose correlation time is at least the record length
@@ -396,8 +397,19 @@ impl GmwmFit {
         c.params.iter().chain(&c.derived).find(|p| p.name == name)
     }
 
-    /// Kalibr's noise density and random walk ([`KalibrNoise`]).
+    /// Kalibr's noise density and random walk ([`KalibrNoise`]), folding into the white part
+    /// the correlated terms of correlation time at most one sample.
     pub fn kalibr(&self) -> KalibrNoise {
+        self.kalibr_white_within(self.dt)
+    }
+
+    /// [`GmwmFit::kalibr`] with the correlated terms of correlation time at most
+    /// max(`shortest`, Δt) [s] folded into the white part: given the shortest τ at which an
+    /// Allan read-out measured N, those terms are white at every τ where N was measured (the
+    /// front end's low-pass shape on the white noise), and the model's density then describes
+    /// what the read-out's N does.
+    pub fn kalibr_white_within(&self, shortest: f64) -> KalibrNoise {
+        let white_below = shortest.max(self.dt);
         let record = self.n as f64 * self.dt;
         let (mut white, mut walk) = (None::<f64>, None::<f64>);
         let (mut white_equivalents, mut walk_equivalents) = (Vec::new(), Vec::new());
@@ -409,7 +421,7 @@ impl GmwmFit {
                 ProcessKind::Rw => add(&mut walk, c.params()[0]),
                 _ => {
                     if let (Some(t), Some(v)) = (time, white_equivalent(c, self.dt))
-                        && t <= self.dt
+                        && t <= white_below
                     {
                         add(&mut white, v);
                         white_equivalents.push(i);
@@ -468,7 +480,7 @@ impl GmwmFit {
 }
 
 /// Correlation time (s) of a stationary correlated component: −Δt/ln|φ| for AR1 and ARMA11
-/// (φ ≠ 0), 1/β for GM, one sample for MA1.
+/// (φ ≠ 0), 1/β for GM, one sample for MA1, the envelope's e-folding time for AR(p).
 fn correlation_time_of(process: &Process, dt: f64) -> Option<f64> {
     let from_phi = |phi: f64| {
         if phi == 0.0 {
@@ -482,6 +494,7 @@ fn correlation_time_of(process: &Process, dt: f64) -> Option<f64> {
         Process::Ar1(p) => from_phi(p.phi()),
         Process::Arma11(p) => from_phi(p.phi()),
         Process::Ma1(_) => Some(dt),
+        Process::Ar(p) => Some(so_core::arma::ring_down_samples(p.phi()) * dt),
         _ => None,
     }
 }

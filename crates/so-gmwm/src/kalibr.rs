@@ -42,7 +42,9 @@ fn short_memory_density(
     (!terms.is_empty() && s0 > 0.0).then(|| (names(&terms), (s0 * best.dt).sqrt()))
 }
 
-/// The Kalibr figures of a fit: its white and random-walk parts ([`GmwmFit::kalibr`]); without
+/// The Kalibr figures of a fit: its white and random-walk parts ([`GmwmFit::kalibr_white_within`]
+/// the shortest τ of the IEEE read-out's N, so that a term white wherever N was measured counts
+/// as white); without
 /// a white part the IEEE read-out's N, without a random walk the largest one the WV allows
 /// ([`GmwmFit::random_walk_bound`]). `number` writes the τ of a bound's note (the caller's
 /// format: the CLI's tables print six significant digits).
@@ -51,7 +53,11 @@ pub fn kalibr_figures(
     ieee: &IeeeCoefficients,
     number: impl Fn(f64) -> String,
 ) -> KalibrFigures {
-    let k = best.kalibr();
+    // Terms white wherever the read-out measured N are part of what it measured.
+    let k = best.kalibr_white_within(
+        ieee.get(IeeeTerm::RandomWalkAngle)
+            .map_or(best.dt, |n| n.tau_range.0),
+    );
     let names = |idx: &[usize]| -> String {
         idx.iter()
             .map(|&i| format!("{}[{i}]", best.components[i].name))
@@ -63,7 +69,7 @@ pub fn kalibr_figures(
         Some(d) => (
             Some(d),
             Some(format!(
-                "includes the white-noise equivalent (same low-frequency density) of the sub-sample correlated {}",
+                "includes the white-noise equivalent (same low-frequency density) of the short-memory {} (correlation time within one sample or below the shortest τ of the read-out's N)",
                 names(&k.white_equivalents)
             )),
         ),

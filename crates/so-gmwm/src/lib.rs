@@ -64,6 +64,6 @@ pub use objective::Weighting;
 pub use robust_covariance::{robust_levels, robust_model_wv_covariance};
 pub use select::{
     Candidate, Chosen, MAX_SUB_MODEL_COMPONENTS, Reduction, ReferenceCovariance, Selection, select,
-    select_with, sub_models,
+    select_with, sub_models, with_resonator,
 };
 pub use trend::{SlopeTest, Trend};

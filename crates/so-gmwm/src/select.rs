@@ -27,7 +27,7 @@ use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
-use so_core::{ModelSpec, ProcessKind, TermSpec};
+use so_core::{ModelSpec, Process, ProcessKind, TermSpec};
 
 use crate::equivalence::{Equivalence, reduced_structure};
 use crate::error::{GmwmError, Result};
@@ -315,6 +315,13 @@ fn common_moments(
         ..*config
     };
     match fit(&union, moments, &reference) {
+        Ok(f) if let Some(ring) = longest_ring_down(&f).filter(|&t| t > f.n as f64) => (
+            moments.clone(),
+            ReferenceCovariance::Data(format!(
+                "{union}: its fit has an AR(p) whose oscillation rings down over {ring:.3e} samples, longer than the record's {}: its V(θ̂) treats the record as one realisation of that oscillation and cannot weight the candidates",
+                f.n
+            )),
+        ),
         Ok(f) if f.wv_covariance.iter().all(|v| v.is_finite()) => (
             WvMoments {
                 covariance: f.wv_covariance,
@@ -334,6 +341,42 @@ fn common_moments(
             ReferenceCovariance::Data(format!("{union}: {e}")),
         ),
     }
+}
+
+/// `largest` with an AR(2) resonator added, unless it has an AR(p) term already: the largest
+/// model for a record with a significant spectral line. A narrow band of the PSD is an AR(2)
+/// with complex inverse roots r·e^(±iω) (centre ω/(2πΔt), half-power width ≈ (1 − r)/(πΔt));
+/// no broadband term (WN, QN, RW, DR, GM) has one, and without it the white noise absorbs the
+/// line's variance at the fine scales (docs/model_selection.md).
+pub fn with_resonator(largest: &ModelSpec) -> ModelSpec {
+    if largest
+        .terms()
+        .iter()
+        .any(|t| matches!(t.kind, ProcessKind::Ar { .. }))
+    {
+        return largest.clone();
+    }
+    let mut terms = largest.terms().to_vec();
+    terms.push(TermSpec {
+        kind: ProcessKind::Ar { p: 2 },
+        values: None,
+    });
+    ModelSpec::new(terms)
+}
+
+/// The longest e-folding time, in samples, of the fit's AR(p) terms
+/// ([`so_core::arma::ring_down_samples`]; `None` without one). A fit can reach an AR(2)'s
+/// undamped limit (φ₂ → −1 with σ²_w → 0: a sinusoid of random phase), where the
+/// model-implied covariance of ν̂ has about one degree of freedom per level.
+fn longest_ring_down(fit: &GmwmFit) -> Option<f64> {
+    fit.model
+        .components()
+        .iter()
+        .filter_map(|c| match c {
+            Process::Ar(ar) => Some(so_core::arma::ring_down_samples(ar.phi())),
+            _ => None,
+        })
+        .reduce(f64::max)
 }
 
 /// The smallest structure that nests every candidate: each kind as often as the candidate

@@ -13,8 +13,9 @@
 //! that accounts for the overlap of terms). Shape grids: AR1 / GM correlation times
 //! T = 2^(k·step) samples spanning 0.5 .. 2^(J+1) (the hump of a GM peaks at τ ≈ 1.89·T_c,
 //! §2.7), ordered as the parametrisation requires; MA1 θ ∈ {−0.9, −0.5, 0, 0.5}; ARMA11 and AR(p)
-//! a coarse φ (first PACF) grid. The best few grid points seed the local solver
-//! ([`crate::fit`]), followed by seeded random perturbations (the multi-start).
+//! a coarse φ (first PACF) grid, and for AR(p ≥ 2) resonators (complex roots) besides. The best
+//! few grid points seed the local solver ([`crate::fit`]), followed by seeded random
+//! perturbations (the multi-start).
 
 use nalgebra::{DMatrix, DVector};
 use so_core::{Process, ProcessKind};
@@ -64,16 +65,42 @@ fn shape_params(kind: ProcessKind, times: &[f64], dt: f64) -> Vec<(Vec<f64>, usi
             .step_by(2)
             .flat_map(|(phi, _)| [(vec![phi, -0.5], 0), (vec![phi, 0.3], 0)])
             .collect(),
-        ProcessKind::Ar { p } => phis()
-            .step_by(2)
-            .map(|(phi, _)| {
-                let mut pacf = vec![0.0; p];
-                pacf[0] = phi;
-                (so_core::arma::pacf_to_ar(&pacf), 0)
-            })
-            .collect(),
+        ProcessKind::Ar { p } => {
+            let mut shapes: Vec<(Vec<f64>, usize)> = phis()
+                .step_by(2)
+                .map(|(phi, _)| {
+                    let mut pacf = vec![0.0; p];
+                    pacf[0] = phi;
+                    (so_core::arma::pacf_to_ar(&pacf), 0)
+                })
+                .collect();
+            if p >= 2 {
+                shapes.extend(resonators().map(|(pacf1, pacf2)| {
+                    let mut pacf = vec![0.0; p];
+                    pacf[..2].copy_from_slice(&[pacf1, pacf2]);
+                    (so_core::arma::pacf_to_ar(&pacf), 0)
+                }));
+            }
+            shapes
+        }
         _ => vec![(Vec::new(), 0)],
     }
+}
+
+/// First two PACFs of AR(2) resonators: complex inverse roots r·e^(±iω) (φ₁ = 2r·cos ω,
+/// φ₂ = −r², so π₂ = −r² and π₁ = φ₁/(1 − φ₂)) at centre frequencies 0.05..0.45 of the
+/// sampling rate and radii from a broad hump to a narrow line. The first-PACF grid alone
+/// never starts at a resonance (π₂ = 0), and from a real-root start the solver stays in that
+/// basin: a spectral line's AR(2) then came back with σ²_w → 0.
+fn resonators() -> impl Iterator<Item = (f64, f64)> {
+    const CENTRES: [f64; 9] = [0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45];
+    const RADII: [f64; 3] = [0.6, 0.85, 0.97];
+    CENTRES.into_iter().flat_map(|f| {
+        RADII.into_iter().map(move |r| {
+            let phi1 = 2.0 * r * (std::f64::consts::TAU * f).cos();
+            (phi1 / (1.0 + r * r), -r * r)
+        })
+    })
 }
 
 /// Natural parameters of one component from shape and amplitude.

@@ -35,6 +35,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(core::discretize, m)?)?;
     m.add_function(wrap_pyfunction!(spectral::psd, m)?)?;
     m.add_function(wrap_pyfunction!(spectral::acf, m)?)?;
+    m.add_function(wrap_pyfunction!(spectral::analysis_largest, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

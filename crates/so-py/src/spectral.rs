@@ -125,3 +125,30 @@ pub fn acf<'py>(
     d.set_item("demean", demean)?;
     Ok(d)
 }
+
+/// The largest model `so analyze` uses without `--max-model`: `largest` with an AR(2)
+/// resonator ([`so_gmwm::with_resonator`]) when `data` (sampled at `fs` Hz) has a significant
+/// spectral line ([`so_spectral::significant_lines`]), with that line's (peak [Hz], fraction
+/// of the variance); else `largest` and `None`.
+#[pyfunction]
+pub fn analysis_largest<'py>(
+    py_: Python<'py>,
+    data: PyReadonlyArray1<'py, f64>,
+    fs: f64,
+    largest: &str,
+) -> PyResult<(String, Option<(f64, f64)>)> {
+    let spec: so_core::ModelSpec = py(largest.parse())?;
+    let x = samples(&data)?;
+    let lines = py(py_.detach(|| so_spectral::significant_lines(&x, fs)))?;
+    Ok(match lines.first() {
+        Some(line) => {
+            let with = so_gmwm::with_resonator(&spec);
+            let added = with != spec;
+            (
+                with.to_string(),
+                added.then_some((line.peak, line.fraction)),
+            )
+        }
+        None => (spec.to_string(), None),
+    })
+}

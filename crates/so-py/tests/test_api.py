@@ -210,3 +210,24 @@ def test_analyze_equals_so_analyze(so_bin, tmp_path, gyro):
             g, e = getattr(c.ieee, term), w["ieee"][term]
             assert (g is None) == (e is None) and (g is None or g["value"] == e["value"])
     assert bound_seen, "one channel without a random walk exercises the bound"
+
+
+def test_analyze_adds_the_resonator_as_so_analyze_does(so_bin, tmp_path):
+    import json
+    import subprocess
+
+    # A resonance at 1.99 Hz of 10 Hz carrying about 30 % of the variance, and a plain channel.
+    channels = {"line": so.simulate("WN(1)+AR(0.606,-0.937,0.05)", 16384, seed=3, fs=10.0),
+                "plain": so.simulate("WN(1)+RW(1e-6)", 16384, seed=4, fs=10.0)}
+    rows = zip(*channels.values())
+    (tmp_path / "imu.csv").write_text(
+        "line,plain\n" + "".join(f"{float(a)!r},{float(b)!r}\n" for a, b in rows))
+    subprocess.run([str(so_bin), "analyze", str(tmp_path / "imu.csv"), "--all-columns", "--fs",
+                    "10", "-o", str(tmp_path / "out"), "-q"], check=True, capture_output=True)
+    want = json.loads((tmp_path / "out" / "summary.json").read_text())["channels"]
+    got = so.analyze(channels, 10.0)
+    assert want["line"]["max_model"] == so.DEFAULT_MAX_MODEL + "+AR(2)"
+    assert want["plain"]["max_model"] == so.DEFAULT_MAX_MODEL
+    for c in got.channels:
+        assert c.max_model == want[c.name]["max_model"]
+        assert c.best.model == want[c.name]["best"]["model"]

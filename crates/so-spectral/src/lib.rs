@@ -58,7 +58,7 @@ pub use correlation::{
     cross_correlation,
 };
 pub use error::{Result, SpectralError};
-pub use lines::{SpectralLine, spectral_lines};
+pub use lines::{SIGNIFICANT_FRACTION, SpectralLine, significant_lines, spectral_lines};
 pub use theory::theoretical_psd;
 pub use welch::{
     Average, Detrend, PeriodogramParams, Scaling, Sides, Spectrum, WelchParams, WelchPlan,

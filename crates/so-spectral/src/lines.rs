@@ -31,6 +31,9 @@ use crate::welch::{WelchParams, welch};
 const MEDIAN_HALF_WIDTH: usize = 16;
 /// Family-wise false-alarm probability of the test over all bins of a record.
 pub const FAMILY_ALPHA: f64 = 0.01;
+/// Lines carrying less of the variance than this are not significant for a noise model: they
+/// move no wavelet-variance level by more than its sampling error on records people model.
+pub const SIGNIFICANT_FRACTION: f64 = 1e-3;
 /// Longest segment used: 4096 samples (0.024 Hz at 100 Hz).
 const MAX_SEGMENT: usize = 4096;
 /// Shortest segment worth testing (its bins are 2h + 1 wide at least four times over).
@@ -137,4 +140,17 @@ pub fn spectral_lines(x: &[f64], fs: f64) -> Result<Vec<SpectralLine>> {
     }
     lines.sort_by(|a, b| b.power.total_cmp(&a.power));
     Ok(lines)
+}
+
+/// The lines of [`spectral_lines`] carrying at least [`SIGNIFICANT_FRACTION`] of the variance,
+/// strongest first: the ones a noise model has to answer for (a warning, or an AR(2)
+/// resonator among the candidates).
+///
+/// # Errors
+/// As [`spectral_lines`].
+pub fn significant_lines(x: &[f64], fs: f64) -> Result<Vec<SpectralLine>> {
+    Ok(spectral_lines(x, fs)?
+        .into_iter()
+        .filter(|line| line.fraction >= SIGNIFICANT_FRACTION)
+        .collect())
 }

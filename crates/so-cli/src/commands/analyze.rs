@@ -18,12 +18,13 @@ use clap::Args;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::{Map, Value, json};
-use so_core::{ModelSpec, ProcessKind, TermSpec};
+use so_core::ModelSpec;
 use so_gmwm::{
     GmwmFit, KalibrFigures, Selection, Weighting, kalibr_figures, select_with, sub_models,
+    with_resonator,
 };
 use so_kf::model_validation::ModelValidation;
-use so_spectral::SpectralLine;
+use so_spectral::{SpectralLine, significant_lines};
 use so_wavelet::allan::{IeeeCoefficients, IeeeTerm, identify_series};
 
 use crate::atomic::Staging;
@@ -31,7 +32,7 @@ use crate::commands::datasheet::{self, DatasheetLine};
 use crate::commands::fit::{
     GmwmOptions, best_json, config, moments, ranking_json, reference_text, selected_fit,
 };
-use crate::commands::psd::{lines_that_matter, warnings_for_lines};
+use crate::commands::psd::warnings_for_lines;
 use crate::commands::validate;
 use crate::commands::wv::contamination_warnings;
 use crate::failure::bad_input;
@@ -88,25 +89,15 @@ impl Candidates {
         })
     }
 
-    /// The largest model for a channel with these `lines` ([`lines_that_matter`]), and the
-    /// line that made it gain a resonator. A narrow band of the PSD is an AR(2) with complex
-    /// roots r·e^(±iω) (ω = 2πf₀Δt, bandwidth ≈ (1 − r)/(πΔt)); no broadband term (WN, QN, RW,
-    /// DR, GM) has one, and without it the white noise absorbs the line's variance at the
-    /// fine scales (docs/model_selection.md).
+    /// The largest model for a channel with these significant `lines`
+    /// ([`so_spectral::significant_lines`]), and the line that made it gain a resonator
+    /// ([`with_resonator`]).
     fn for_channel<'a>(&self, lines: &'a [SpectralLine]) -> (ModelSpec, Option<&'a SpectralLine>) {
-        let has_ar = self
-            .largest
-            .terms()
-            .iter()
-            .any(|t| matches!(t.kind, ProcessKind::Ar { .. }));
         match lines.first() {
-            Some(line) if self.resonator && !has_ar => {
-                let mut terms = self.largest.terms().to_vec();
-                terms.push(TermSpec {
-                    kind: ProcessKind::Ar { p: 2 },
-                    values: None,
-                });
-                (ModelSpec::new(terms), Some(line))
+            Some(line) if self.resonator => {
+                let largest = with_resonator(&self.largest);
+                let added = largest != self.largest;
+                (largest, added.then_some(line))
             }
             _ => (self.largest.clone(), None),
         }
@@ -200,7 +191,7 @@ fn analyse(
     bar.inc(1);
     bar.set_message("AV, IEEE 952 read-out");
     let ieee = identify_series(x, dt)?;
-    let lines = lines_that_matter(x, dt)?;
+    let lines = significant_lines(x, fs)?;
     let (largest, resonance) = candidates.for_channel(&lines);
     let candidates = sub_models(&largest)?;
     bar.set_length(candidates.len() as u64 + FIXED_STEPS);

@@ -8,7 +8,7 @@ use serde_json::{Map, json};
 use so_core::Model;
 use so_spectral::{
     Detrend, PeriodogramParams, Scaling, Sides, SpectralLine, Spectrum, WelchParams, WelchPlan,
-    WindowKind, WindowSpec, periodogram, spectral_lines,
+    WindowKind, WindowSpec, periodogram, significant_lines,
 };
 
 use crate::commands::channels::{self, ChannelReport};
@@ -193,20 +193,7 @@ pub fn run(args: &PsdArgs, json: bool) -> Result<()> {
     })
 }
 
-/// Lines carrying less of the variance than this are not worth a warning: they move no
-/// wavelet variance level by more than its sampling error on records people model.
-const LINE_WARNING_FRACTION: f64 = 1e-3;
-
-/// The spectral lines of `x` ([`spectral_lines`]) that carry at least
-/// [`LINE_WARNING_FRACTION`] of its variance, strongest first.
-pub(crate) fn lines_that_matter(x: &[f64], dt: f64) -> Result<Vec<SpectralLine>> {
-    Ok(spectral_lines(x, 1.0 / dt)?
-        .into_iter()
-        .filter(|line| line.fraction >= LINE_WARNING_FRACTION)
-        .collect())
-}
-
-/// Warnings for `lines` ([`lines_that_matter`]): no broadband noise model represents a periodic
+/// Warnings for `lines` ([`significant_lines`]): no broadband noise model represents a periodic
 /// component, so a fit without a resonator compromises over the scales the line touches.
 /// The strongest [`SHOWN_LINES`] get one each; a last one counts the rest.
 pub(crate) fn warnings_for_lines(lines: &[SpectralLine]) -> Vec<String> {
@@ -234,9 +221,9 @@ pub(crate) fn warnings_for_lines(lines: &[SpectralLine]) -> Vec<String> {
     warnings
 }
 
-/// [`warnings_for_lines`] of the lines of `x`.
+/// [`warnings_for_lines`] of the significant lines of `x` sampled every `dt` s.
 pub(crate) fn line_warnings(x: &[f64], dt: f64) -> Result<Vec<String>> {
-    Ok(warnings_for_lines(&lines_that_matter(x, dt)?))
+    Ok(warnings_for_lines(&significant_lines(x, 1.0 / dt)?))
 }
 
 /// Lines warned about one by one.

@@ -190,11 +190,13 @@ def _channels(channels, names):
     return [(str(n), _samples(s)) for n, s in items]
 
 
-def analyze(channels, fs, max_model=DEFAULT_MAX_MODEL, names=None, robust=False,
+def analyze(channels, fs, max_model=None, names=None, robust=False,
             efficiency=0.6, levels=None, seed=0x5EED, alpha=0.05):
     """The static-IMU workflow of ``so analyze``, per channel: wavelet and Allan variances
     with intervals, the IEEE 952 read-out, WIC selection over every sub-model of
-    ``max_model``, the best fit refitted with its intervals and J-test, and the Kalibr
+    ``max_model`` (None: DEFAULT_MAX_MODEL, plus an AR(2) resonator on a channel with a
+    significant spectral line, as ``so analyze`` without ``--max-model``; the channel's
+    ``max_model`` says which), the best fit refitted with its intervals and J-test, and the Kalibr
     figures of summary.json (noise_density, random_walk, random_walk_is_bound, notes: the
     read-out's N without a white part, the WV's upper bound without a random walk).
 
@@ -205,11 +207,15 @@ def analyze(channels, fs, max_model=DEFAULT_MAX_MODEL, names=None, robust=False,
     """
     out = []
     for name, x in _channels(channels, names):
-        sel = _selection(x, max_model, fs, None, robust, efficiency, "biweight", levels, seed,
+        largest = max_model
+        if largest is None:
+            largest, _ = _native.analysis_largest(x, float(fs), DEFAULT_MAX_MODEL)
+        sel = _selection(x, largest, fs, None, robust, efficiency, "biweight", levels, seed,
                          alpha, analysis=True)
         out.append(ChannelAnalysis({
             "name": name,
             "n": len(x),
+            "max_model": largest,
             "wv": sel.best.wv,
             "av": avar(x, fs),
             "ieee": IeeeResult(sel.__dict__.pop("ieee")),
@@ -217,7 +223,8 @@ def analyze(channels, fs, max_model=DEFAULT_MAX_MODEL, names=None, robust=False,
             "best": sel.best,
             "kalibr": sel.__dict__.pop("kalibr_figures"),
         }))
-    return AnalysisResult({"fs": float(fs), "max_model": max_model, "channels": out})
+    return AnalysisResult({"fs": float(fs), "max_model": max_model or DEFAULT_MAX_MODEL,
+                           "channels": out})
 
 
 def simulate(model, n, seed=0, fs=1.0):

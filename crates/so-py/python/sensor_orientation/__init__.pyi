@@ -93,6 +93,7 @@ class SelectResult(Result):
 class ChannelAnalysis(Result):
     name: str
     n: int
+    max_model: str
     wv: WvResult
     av: AllanResult
     ieee: IeeeResult
@@ -153,9 +154,9 @@ def select(x: ArrayLike, max_model: str = ..., fs: float = ...,
            estimator: str = ..., levels: Optional[int] = ..., seed: int = ...,
            alpha: float = ...) -> SelectResult: ...
 def analyze(channels: Union[ArrayLike, Mapping[str, ArrayLike], Sequence[ArrayLike]], fs: float,
-            max_model: str = ..., names: Optional[Sequence[str]] = ..., robust: bool = ...,
-            efficiency: float = ..., levels: Optional[int] = ..., seed: int = ...,
-            alpha: float = ...) -> AnalysisResult: ...
+            max_model: Optional[str] = ..., names: Optional[Sequence[str]] = ...,
+            robust: bool = ..., efficiency: float = ..., levels: Optional[int] = ...,
+            seed: int = ..., alpha: float = ...) -> AnalysisResult: ...
 def simulate(model: str, n: int, seed: int = ..., fs: float = ...) -> FloatArray: ...
 def discretize(model: str, dt: float) -> StateSpace: ...
 def psd(x: ArrayLike, fs: float = ..., method: str = ..., window: Optional[str] = ...,
