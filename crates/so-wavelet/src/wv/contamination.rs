@@ -18,7 +18,7 @@
 use super::influence::ScaleInfluence;
 use super::interval::{AhatPlan, normal_quantile};
 use super::robust::{ResolvedRobust, RobustConfig};
-use super::{eta3, for_each_robust_level};
+use super::{debiased, eta3, for_each_robust_level};
 use crate::WaveletError;
 
 /// Smallest η3 of a compared level.
@@ -63,10 +63,10 @@ pub fn compare_classical_robust(
     let mut plan = AhatPlan::new();
     let mut out = Vec::with_capacity(compared);
     if compared > 0 {
-        for_each_robust_level(x, compared, config.despike, |j, w| {
+        for_each_robust_level(x, compared, config.despike, |j, w, bias| {
             // Two cores: the scale's solve and the lag sum's FFTs read the same coefficients.
             let (robust, excess) = rayon::join(
-                || resolved.scale(w),
+                || debiased(resolved.scale(w), bias),
                 || plan.lag_sum(w, j, |r| influence.excess(r)),
             );
             let sd = robust * (excess / w.len() as f64).sqrt();

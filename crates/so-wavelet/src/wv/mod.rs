@@ -280,9 +280,11 @@ pub fn wavelet_variance(x: &[f64], config: &WvConfig) -> Result<WvEstimate, Wave
             let influence = ScaleInfluence::new(rc)?;
             let mut plan = AhatPlan::new();
             let mut out = Vec::with_capacity(levels);
-            for_each_robust_level(x, levels, rc.despike, |j, w| {
-                let (r, edf) =
-                    rayon::join(|| resolved.scale(w), || plan.robust_edf(w, j, &influence));
+            for_each_robust_level(x, levels, rc.despike, |j, w, excess| {
+                let (r, edf) = rayon::join(
+                    || debiased(resolved.scale(w), excess),
+                    || plan.robust_edf(w, j, &influence),
+                );
                 let (lo, hi) = robust_interval(r, edf, kind, config.alpha)?;
                 out.push(level(j, config.dt, r, lo, hi, w.len())?);
                 Ok(())
@@ -298,8 +300,8 @@ pub fn wavelet_variance(x: &[f64], config: &WvConfig) -> Result<WvEstimate, Wave
         (Some(rc), _) => {
             let resolved = robust::ResolvedRobust::new(rc)?;
             let mut rob = Vec::with_capacity(levels);
-            for_each_robust_level(x, levels, rc.despike, |_, w| {
-                rob.push(resolved.scale(w));
+            for_each_robust_level(x, levels, rc.despike, |_, w, excess| {
+                rob.push(debiased(resolved.scale(w), excess));
                 Ok(())
             })?;
             let class = WvEstimate::from_classical(&classical, n, config.dt, config.alpha)?;
@@ -331,10 +333,12 @@ pub fn wavelet_variance(x: &[f64], config: &WvConfig) -> Result<WvEstimate, Wave
     }
 }
 
-/// Calls `f(j, coefficients)` with the coefficients the robust ν̂²_j is estimated from, for
-/// j = 1..=`levels`; with `despike`, the coefficients of each level whose window holds no
-/// isolated spike, or the coefficients of `x` with its spikes interpolated where fewer than
-/// half are left (module `despike`).
+/// Calls `f(j, coefficients, excess)` with the coefficients the robust ν̂²_j is estimated from
+/// and the amount by which their robust scale overstates ν²_j, for j = 1..=`levels`; with
+/// `despike`, the coefficients of each level whose window holds no isolated spike (excess 0),
+/// or, from the first level where fewer than half are left, the coefficients of `x` with its
+/// spikes interpolated and the interpolation's bias e_j (module `despike`,
+/// `Despiked::imputation_excess`). Without spikes the excess is 0 at every level.
 fn for_each_robust_level<F>(
     x: &[f64],
     levels: usize,
@@ -342,7 +346,7 @@ fn for_each_robust_level<F>(
     mut f: F,
 ) -> Result<(), WaveletError>
 where
-    F: FnMut(usize, &[f64]) -> Result<(), WaveletError>,
+    F: FnMut(usize, &[f64], f64) -> Result<(), WaveletError>,
 {
     let mut cleaned = None;
     let mut kept = Vec::new();
@@ -361,8 +365,8 @@ where
             .as_ref()
             .map(|d| d.clean_coefficients_into(w, j, &mut kept))
         {
-            None => f(j, w),
-            Some(true) => f(j, &kept),
+            None => f(j, w, 0.0),
+            Some(true) => f(j, &kept, 0.0),
             Some(false) => {
                 interpolated_from = j;
                 Ok(())
@@ -376,9 +380,15 @@ where
         if j < interpolated_from {
             Ok(())
         } else {
-            f(j, w)
+            f(j, w, d.imputation_excess(j, w.len()))
         }
     })
+}
+
+/// The robust ν̂²_j: the scale of the level's coefficients less the interpolation's bias
+/// (see `for_each_robust_level`), floored at 0 like the scale itself.
+fn debiased(scale: f64, excess: f64) -> f64 {
+    (scale - excess).max(0.0)
 }
 
 /// Large-sample variances Var̂(ν̂²_j) = 2Â_j/M_j, j = 1..=`levels` (PW00 eq. 312c, docs/theory.md

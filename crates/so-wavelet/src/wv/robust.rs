@@ -58,8 +58,9 @@ pub struct RobustConfig {
     pub estimator: RobustEstimator,
     /// Target Gaussian efficiency (default 0.6, the gmwm default).
     pub efficiency: f64,
-    /// Isolated spikes (two opposite level-1 coefficients beyond 3.5 MAD sd) removed: levels
-    /// j ≥ 2 from the series with them interpolated, level 1 without their coefficients
+    /// Isolated spikes (two opposite level-1 coefficients beyond 3.5 MAD sd) removed: each
+    /// level from its coefficients whose window holds none while at least half are left, the
+    /// coarser ones from the series with them interpolated, less the interpolation's bias
     /// (default true; false is the reference estimator; see `wv::despike` in the source).
     pub despike: bool,
 }
