@@ -160,9 +160,10 @@ fn interpolate(x: &[f64], flagged: &[bool]) -> (Vec<f64>, Vec<(usize, usize)>) {
             u += 1;
         }
         // Samples start..u are flagged; start − 1 and u are not.
-        for k in start..u {
+        let (left, right) = (x[start - 1], x[u]);
+        for (k, value) in series.iter_mut().enumerate().take(u).skip(start) {
             let l = ramp(k, start, u);
-            series[k] = (1.0 - l) * x[start - 1] + l * x[u];
+            *value = (1.0 - l) * left + l * right;
         }
         runs.push((start, u));
     }
