@@ -25,8 +25,8 @@
 //! window sum's by 1.5 samples' worth of white noise. Uncorrected that was +1.5·p of the
 //! white noise's share at every coarse level (+7.5 % at 5 % spikes) and, on QN(0.1)+WN(1)+RW(1e-4)
 //! with 5 % spikes, WN σ² +8.7 %, QN q2 −35 %, RW γ² +21 % (the fit moved variance from the
-//! fine levels' QN to WN); corrected, with the two passes and runs of three, −0.4 %, +4.3 %,
-//! +4.9 % (R = 60, tests/robust_monte_carlo.rs in so-gmwm). On clean Gaussian data a flag
+//! fine levels' QN to WN); corrected, with the two passes and runs of three, −0.4 %, +3.9 %,
+//! +4.0 % (R = 200, tests/robust_monte_carlo.rs in so-gmwm). On clean Gaussian data a flag
 //! needs two coefficients beyond 3.5σ with opposite signs (≈ 7e−6 per sample), so the
 //! estimator and its covariance (`influence`) are practically unchanged.
 //!
@@ -43,9 +43,9 @@ const THRESHOLD: f64 = 3.5;
 
 /// Longest run of consecutive spike samples recognised (adjacent spikes of one sign leave small
 /// coefficients between two large ones). Three, not two: at 5 % spikes three in a row of one
-/// sign occur at ≈ p³/4 = 3e−5 per sample with (3s)² = 900σ² each, which leaked +2 to +3 % of
-/// ν_j into the coarse levels of white noise (2^18 samples, 8 records); four in a row of one
-/// sign (p⁴/8) add 0.1 %. A run of three needs w_{u−1} and w_{u+2}, which are independent for
+/// sign occur at ≈ p³/4 = 3e−5 per sample with (3s)² = 900σ² each: with runs of two at most the
+/// mean square of white noise's levels 4–9 exceeded ν_j + e_j by 1.5–2 points more than with
+/// three (2^18 samples, 8 records); four in a row of one sign (p⁴/8) add ≈ 0.1 %. A run of three needs w_{u−1} and w_{u+2}, which are independent for
 /// white noise: a false flag has probability ≈ 2·P(Z > 3.5)² = 1e−7 per sample.
 const MAX_RUN: usize = 3;
 
@@ -114,8 +114,8 @@ pub(crate) struct Despiked {
 /// 8 records, both before runs of three were recognised). A lower threshold in the second pass
 /// (3.0) did not help: next to a spike its large coefficient pairs with a noise coefficient
 /// beyond 3σ̂_1 at ≈ 1e−3 per chance, the run then ends at an extreme anchor, and the
-/// interpolation spreads that extreme over the run (+1.5 to +2.3 % at coarse levels of white
-/// noise). `None` when no sample is flagged.
+/// interpolation spreads that extreme over the run (the mean square of white noise's levels
+/// 4–9 then exceeded ν_j + e_j by 1.5–2.3 %, at 3.5 by 0.3–1.0 %). `None` when no sample is flagged.
 pub(crate) fn despike(x: &[f64], w: &[f64]) -> Option<Despiked> {
     if x.len() < 3 {
         return None;
