@@ -1,7 +1,7 @@
 //! Haar wavelet variance throughput (docs/theory.md §4.6): all default levels of N samples with the
 //! in-memory engine vs one plain summation pass over the same slice (the yardstick:
-//! ≤ 3×), the streaming accumulator fed in 64 Ki chunks, the robust estimate and the
-//! covariance matrix.
+//! ≤ 3×), the streaming accumulator fed in 64 Ki chunks, the robust estimate, the
+//! covariance matrix and the classical-against-robust contamination check.
 //!
 //! Default N = 1e7 keeps the run short; `WV_BENCH_N=100000000 cargo bench -p so-wavelet --bench wv`
 //! reproduces the 1e8 figure of the report.
@@ -21,8 +21,8 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group};
 use so_wavelet::wv::{
-    RobustConfig, WvAccumulator, WvConfig, default_levels, wavelet_variance, wavelet_variance_into,
-    wv_covariance,
+    RobustConfig, WvAccumulator, WvConfig, compare_classical_robust, default_levels,
+    wavelet_variance, wavelet_variance_into, wv_covariance,
 };
 use std::hint::black_box;
 
@@ -110,6 +110,17 @@ fn robust_and_covariance(c: &mut Criterion) {
     });
     group.bench_function("covariance", |b| {
         b.iter(|| wv_covariance(black_box(&x), default_levels(n)).unwrap())
+    });
+    group.bench_function("contamination_check", |b| {
+        b.iter(|| {
+            compare_classical_robust(
+                black_box(&x),
+                default_levels(n),
+                &RobustConfig::default(),
+                0.05,
+            )
+            .unwrap()
+        })
     });
     group.finish();
 }
