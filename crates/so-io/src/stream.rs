@@ -530,7 +530,10 @@ pub fn load(path: &str, options: &Options) -> Result<Loaded, IoError> {
     let (channels, (time, mut warnings)) = match format {
         Format::F64 | Format::F32 => {
             let mut stream = stream(path, options)?;
-            let mut values = Vec::new();
+            // Sized from the file: growing by doubling held up to twice the record (134 MB
+            // for 10⁷ samples).
+            let hint = stream.len_hint().and_then(|n| usize::try_from(n).ok());
+            let mut values = Vec::with_capacity(hint.unwrap_or(0));
             let mut chunk = Vec::with_capacity(CHUNK);
             while stream.next_chunk(&mut chunk)? {
                 values.extend_from_slice(&chunk);

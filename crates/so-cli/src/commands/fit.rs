@@ -274,19 +274,18 @@ pub fn run_fit(args: &FitArgs, json: bool) -> Result<()> {
         Omega::Efficient => Weighting::Efficient,
     };
     channels::run(&args.input, json, |series, fs| {
-        // The contamination check reads only the series: it runs beside the fit.
-        let (fitted, contamination) = rayon::join(
-            || -> Result<GmwmFit> {
-                let moments = moments(&series.values, fs, &args.options)?;
-                Ok(fit(
-                    &spec.structure(),
-                    &moments,
-                    &config(&args.options, weighting),
-                )?)
-            },
-            || contamination_warnings(&series.values, 1.0 / fs, args.options.robust),
-        );
-        let fit = fitted?;
+        // The contamination check after the fit, not beside it: each holds two series-long
+        // buffers (the check's coefficients, the model covariance's variogram), and both at
+        // once put N = 10⁷ at 405 MB instead of 365 MB; side by side saved no wall time at
+        // 10⁶ on the loaded 2 cores (0.28–0.40 s against 0.29–0.34 s), and each uses both
+        // cores on its own.
+        let moments = moments(&series.values, fs, &args.options)?;
+        let fit = fit(
+            &spec.structure(),
+            &moments,
+            &config(&args.options, weighting),
+        )?;
+        let contamination = contamination_warnings(&series.values, 1.0 / fs, args.options.robust);
         let mut fields = fit_json(&fit);
         let mut table = fit_table(&fit);
         if args.kalibr {

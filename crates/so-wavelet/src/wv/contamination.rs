@@ -33,10 +33,11 @@
 //! test below), while the full levels cost one pass of N and an FFT of length ≥ N + 2^(j+1) each
 //! (2^24 points for N = 10⁷). The subsampled lags up to the support 2^(j+1) are 2·PER_WIDTH,
 //! summed directly. The lag sum Σ_τ h(ρ̂_τ), which scales d_j and is not d_j, is estimated from
-//! the first [`LAG_SAMPLE`] compared coefficients: a level's lags then cost O(2^20), and an
-//! FFT over all lags (when the correlation outlasts the support) 2^21 points, whatever N, at
-//! a sampling error of the lag sum ≲ 1 % (√(2^(j+1)/2^20)·h's slope at the finest full
-//! levels; Monte Carlo below with 256 times fewer).
+//! the first [`LAG_SAMPLE`] = 2^18 compared coefficients: a level's lags then cost O(2^18),
+//! and an FFT over all lags (when the correlation outlasts the support) 2^19 points, whatever
+//! N (at N = 10⁷ the check's peak memory fell from 2^20 by a third). Its sampling error enters
+//! z through a square root: the Monte Carlo below, with 64 times fewer coefficients, found
+//! the clean z's sd of every level unchanged within 0.01.
 
 use super::coefficients::for_each_level_decimated;
 use super::eta3;
@@ -57,7 +58,7 @@ const MIN_ETA3: f64 = 60.0;
 pub(crate) const PER_WIDTH: usize = 32;
 
 /// Coefficients of a level whose lags estimate Σ_τ h(ρ_τ) (module doc).
-const LAG_SAMPLE: usize = 1 << 20;
+const LAG_SAMPLE: usize = 1 << 18;
 
 /// How many of a level's coefficients enter the comparison.
 #[derive(Debug, Clone, Copy)]
@@ -174,9 +175,9 @@ mod tests {
         lag_sample: usize::MAX,
     };
 
-    /// The subsample, with lag sums from 2^12 coefficients: records of 2^16 then have their
-    /// fine levels' lag sums subsampled as much as records of 2^24 at [`LAG_SAMPLE`], with
-    /// 16 times the sampling variance.
+    /// The subsample, with lag sums from 2^12 coefficients: records of 80 000 then have their
+    /// fine levels' lag sums from 1/20 of the coefficients, as records of 5·10⁶ at
+    /// [`LAG_SAMPLE`], with 64 times its sampling variance.
     const SMALL_LAG_SAMPLE: Density = Density {
         per_width: PER_WIDTH,
         lag_sample: 1 << 12,
