@@ -14,7 +14,7 @@
 //! Python package: when crates/so-py ships [`SO_PY_HOOK`], the package is built into the venv
 //! (`maturin develop --release`) and the script times `sensor_orientation.allantools.oadev`
 //! against allantools' `oadev` inside one Python process, on the allantools row's file: per
-//! round here one process of [`HOOK_ROUNDS`] alternating calls of each (the first call of a
+//! round here one process of `HOOK_ROUNDS` alternating calls of each (the first call of a
 //! process, which pays for fresh memory on both sides, is one of them), its medians in its
 //! JSON line; the interpreter's start and imports, which dwarf the computation, are in
 //! neither figure.

@@ -404,7 +404,7 @@ impl GmwmFit {
     }
 
     /// [`GmwmFit::kalibr`] with the correlated terms of correlation time at most
-    /// max(`shortest`, Δt) [s] folded into the white part: given the shortest τ at which an
+    /// max(`shortest`, Δt) (s) folded into the white part: given the shortest τ at which an
     /// Allan read-out measured N, those terms are white at every τ where N was measured (the
     /// front end's low-pass shape on the white noise), and the model's density then describes
     /// what the read-out's N does.

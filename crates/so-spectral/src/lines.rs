@@ -47,20 +47,20 @@ const FIRST_BIN: usize = 3;
 /// One spectral line.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SpectralLine {
-    /// Lowest and highest frequency of its flagged bins [Hz].
+    /// Lowest and highest frequency of its flagged bins (Hz).
     pub band: (f64, f64),
-    /// Frequency of its largest ratio [Hz].
+    /// Frequency of its largest ratio (Hz).
     pub peak: f64,
     /// Largest Ŝ_k/M_k over its bins.
     pub ratio: f64,
-    /// Excess variance Σ (Ŝ_k − M_k)·Δf [u²].
+    /// Excess variance Σ (Ŝ_k − M_k)·Δf (u²).
     pub power: f64,
     /// `power` over the record's variance.
     pub fraction: f64,
 }
 
 /// The spectral lines of `x` sampled at `fs` Hz (module doc), strongest power first. A record
-/// shorter than [`MIN_SEGMENTS`] segments of 256 samples cannot resolve a line against its
+/// shorter than `MIN_SEGMENTS` (16) segments of 256 samples cannot resolve a line against its
 /// neighbourhood: the result is empty.
 ///
 /// # Errors

@@ -12,7 +12,7 @@
 //!
 //! with the lag sum of the robust interval (module `interval`). A level is flagged when
 //! |d_j|/sd(d_j) exceeds z_{1−α/(2K)} over the K compared levels (Bonferroni: a clean record
-//! raises a flag with probability ≤ α). Only levels with η3 = M_j/2^j ≥ [`MIN_ETA3`] are
+//! raises a flag with probability ≤ α). Only levels with η3 = M_j/2^j ≥ `MIN_ETA3` (60) are
 //! compared: there d_j is close to normal and the formula holds; spikes and bursts show at the
 //! fine levels anyway.
 //!
@@ -26,14 +26,14 @@
 //! Isolated spikes still show: the biweight rejects a coefficient beyond c ≈ 5 sd, a 10σ
 //! spike is 7.1 sd at level 1.
 //!
-//! The coefficients of level j are every s_j-th one, s_j = max(1, 2^j/[`PER_WIDTH`]) (module `coefficients`, decimated): the formula above holds
-//! for any stationary subsample, with M_j the subsample's size and ρ̂ its own lags (s_j apart).
+//! The coefficients of level j are every s_j-th one, s_j = max(1, 2^j/`PER_WIDTH`) (module
+//! `coefficients`, decimated): the formula above holds for any stationary subsample, with M_j the subsample's size and ρ̂ its own lags (s_j apart).
 //! Why: the level is oversampled 2^j-fold, so the subsample loses little (the Riemann sum
 //! s·Σ_k h(ρ_{sk}) of the exact white-noise ρ exceeds Σ_τ h(ρ_τ) by 1.7 %, sd(d_j) by 0.8 %,
 //! test below), while the full levels cost one pass of N and an FFT of length ≥ N + 2^(j+1) each
 //! (2^24 points for N = 10⁷). The subsampled lags up to the support 2^(j+1) are 2·PER_WIDTH,
 //! summed directly. The lag sum Σ_τ h(ρ̂_τ), which scales d_j and is not d_j, is estimated from
-//! the first [`LAG_SAMPLE`] = 2^18 compared coefficients: a level's lags then cost O(2^18),
+//! the first `LAG_SAMPLE` = 2^18 compared coefficients: a level's lags then cost O(2^18),
 //! and an FFT over all lags (when the correlation outlasts the support) 2^19 points, whatever
 //! N (at N = 10⁷ the check's peak memory fell from 2^20 by a third). Its sampling error enters
 //! z through a square root: the Monte Carlo below, with 64 times fewer coefficients, found
@@ -90,7 +90,7 @@ pub struct LevelComparison {
     pub flagged: bool,
 }
 
-/// The levels 1..=`levels` of `x` with η3 ≥ [`MIN_ETA3`], compared at family-wise level
+/// The levels 1..=`levels` of `x` with η3 ≥ `MIN_ETA3`, compared at family-wise level
 /// `alpha`. The robust estimate is that of `config` on the compared coefficients themselves:
 /// `config.despike` is not used (module doc).
 ///
