@@ -27,7 +27,8 @@
 //! spike is 7.1 sd at level 1.
 //!
 //! The coefficients of level j are every s_j-th one, s_j = max(1, 2^j/`PER_WIDTH`) (module
-//! `coefficients`, decimated): the formula above holds for any stationary subsample, with M_j the subsample's size and ρ̂ its own lags (s_j apart).
+//! `coefficients`, decimated): the formula above holds for any stationary subsample, with M_j
+//! the subsample's size and ρ̂ its own lags (s_j apart).
 //! Why: the level is oversampled 2^j-fold, so the subsample loses little (the Riemann sum
 //! s·Σ_k h(ρ_{sk}) of the exact white-noise ρ exceeds Σ_τ h(ρ_τ) by 1.7 %, sd(d_j) by 0.8 %,
 //! test below), while the full levels cost one pass of N and an FFT of length ≥ N + 2^(j+1) each
