@@ -25,10 +25,10 @@ pub struct KalibrFigures {
 }
 
 /// The AR(p) terms of a fit and the noise density N = sqrt(S(0)·Δt) of their summed
-/// low-frequency PSD ([`white_equivalent`]): for a model whose fine scales an AR(2) carries (a
-/// white noise shaped by the sensor's internal filter), the white noise it acts as over longer
-/// scales, to set beside the read-out's N.
-fn short_memory_density(
+/// low-frequency PSD ([`white_equivalent`]): for a model without a white part whose AR(2) rings
+/// too long to be folded into one, the white noise it acts as over longer scales, to set beside
+/// the read-out's N.
+fn ar_low_frequency_density(
     best: &GmwmFit,
     names: &impl Fn(&[usize]) -> String,
 ) -> Option<(String, f64)> {
@@ -42,11 +42,10 @@ fn short_memory_density(
     (!terms.is_empty() && s0 > 0.0).then(|| (names(&terms), (s0 * best.dt).sqrt()))
 }
 
-/// The Kalibr figures of a fit: its white and random-walk parts ([`GmwmFit::kalibr_white_within`]
-/// the shortest τ of the IEEE read-out's N, so that a term white wherever N was measured counts
-/// as white); without
-/// a white part the IEEE read-out's N, without a random walk the largest one the WV allows
-/// ([`GmwmFit::random_walk_bound`]). `number` writes the τ of a bound's note (the caller's
+/// The Kalibr figures of a fit: its white and random-walk parts
+/// ([`GmwmFit::kalibr_white_within`] the shortest τ of the IEEE read-out's N, so that a term
+/// white wherever N was measured counts as white); without a white part the read-out's N,
+/// without a random walk the largest one the WV allows ([`GmwmFit::random_walk_bound`]). `number` writes the τ of a bound's note (the caller's
 /// format: the CLI's tables print six significant digits).
 pub fn kalibr_figures(
     best: &GmwmFit,
@@ -78,7 +77,7 @@ pub fn kalibr_figures(
                 Some(n.value),
                 Some(format!(
                     "the model has no white part: the IEEE Std 952 read-out's N{}",
-                    short_memory_density(best, &names)
+                    ar_low_frequency_density(best, &names)
                         .map(|(who, d)| format!(
                             " (the low-frequency density of its {who} is that of a white noise of {:.3} × that N)",
                             d / n.value
