@@ -49,7 +49,8 @@ const NEWER_KINDS: &str = "## MTOT, TTOT, HTOT, Theo1, MTIE, TIE rms, PDEV\n\n\
 | `mtie` | 20 values | PHASE.DAT, Cs 5071A \"Fast\" (exact) tables; Stable32's approximate decade mode not compared | not a χ² statistic |\n\
 | `tierms` | 20 values | PHASE.DAT (139 rows), TIC, Cs 5071A decade (and all-τ, --full) | not a χ² statistic |\n\
 | `pdev` | 18 values | – (Stable32 has none) | none |\n\
-| overlapping with gaps (`--phase --allow-gaps`, NaN samples) | gradev: 9 values, terms exact | – | Greenhall EDF at the present points, α given or 0 |\n\n\
+| overlapping with gaps (`--phase --allow-gaps`, NaN samples) | gradev: 9 values, terms exact | – | Greenhall EDF at the present points, α given or 0 |\n\
+| overlapping with gaps, rate data (`--allow-gaps`, NaN samples) | per gap-free stretch allantools `oadev` (freq), pooled by term count: 7 values, terms exact, ≤ 1e-10; leading/trailing gaps only: allantools `gradev` (freq), terms exact | – | Greenhall EDF at the present points + 1, α given or 0 |\n\n\
 Every deviation is within 1e-9 of allantools (max 2.4e-15) and within 4.8e-5 of Stable32's 5-digit tables. \
 No intervals yet for MTOT/TTOT/HTOT/Theo1 (`edf`, bounds null, a warning): read with Stable32's χ² conventions, \
 its MTOT/TTOT bounds on PHASE.DAT (white FM) imply exactly Greenhall's MDEV EDF at m ≤ 8 (to 1e-4) but \
