@@ -43,23 +43,15 @@ pub fn ar_to_pacf(phi: &[f64]) -> Option<Vec<f64>> {
 }
 
 /// The e-folding time, in samples, of an AR(p) autocovariance's envelope: −1/ln max_i |z_i|
-/// over the inverse roots z_i (the eigenvalues of the companion matrix); a ring-down of that
-/// many samples for complex roots. 0 for φ = 0, ∞ on or beyond the unit circle.
+/// over the inverse roots z_i (the eigenvalues of the state-space transition
+/// [`crate::state_space::arma_state_space`]); a ring-down of that many samples for complex
+/// roots. 0 for φ = 0, ∞ on or beyond the unit circle.
 pub fn ring_down_samples(phi: &[f64]) -> f64 {
-    let p = phi.len();
-    if p == 0 {
+    if phi.is_empty() {
         return 0.0;
     }
-    let companion = nalgebra::DMatrix::from_fn(p, p, |i, j| {
-        if i == 0 {
-            phi[j]
-        } else if i == j + 1 {
-            1.0
-        } else {
-            0.0
-        }
-    });
-    let modulus = companion
+    let (transition, _) = crate::state_space::arma_state_space(phi, &[]);
+    let modulus = transition
         .complex_eigenvalues()
         .iter()
         .map(|z| z.norm())

@@ -343,25 +343,26 @@ fn common_moments(
     }
 }
 
-/// `largest` with an AR(2) resonator added, unless it has an AR(p) term already: the largest
-/// model for a record with a significant spectral line. A narrow band of the PSD is an AR(2)
+/// `largest` with an AR(2) resonator added (`None` when it has an AR(p) term already): the
+/// largest model for a record with a significant spectral line. A narrow band of the PSD is an AR(2)
 /// with complex inverse roots r·e^(±iω) (centre ω/(2πΔt), half-power width ≈ (1 − r)/(πΔt));
 /// no broadband term (WN, QN, RW, DR, GM) has one, and without it the white noise absorbs the
 /// line's variance at the fine scales (docs/model_selection.md).
-pub fn with_resonator(largest: &ModelSpec) -> ModelSpec {
-    if largest
-        .terms()
+pub fn with_resonator(largest: &ModelSpec) -> Option<ModelSpec> {
+    let terms = largest.terms();
+    if terms
         .iter()
         .any(|t| matches!(t.kind, ProcessKind::Ar { .. }))
     {
-        return largest.clone();
+        return None;
     }
-    let mut terms = largest.terms().to_vec();
-    terms.push(TermSpec {
+    let resonator = TermSpec {
         kind: ProcessKind::Ar { p: 2 },
         values: None,
-    });
-    ModelSpec::new(terms)
+    };
+    Some(ModelSpec::new(
+        terms.iter().cloned().chain([resonator]).collect(),
+    ))
 }
 
 /// The longest e-folding time, in samples, of the fit's AR(p) terms

@@ -11,7 +11,7 @@ use so_wavelet::WaveletError;
 use so_wavelet::allan::gaps::allan_with_gaps;
 use so_wavelet::allan::{
     AllanKind, AllanParams, AllanResult, CiMethod, DataType, Estimate, NoiseModel, TauGrid,
-    allan_of_phase, phase_into, variances_into,
+    allan_of_phase, check_finite_variances, phase_into, variances_into,
 };
 
 use crate::convert::{samples, set_column};
@@ -232,14 +232,8 @@ pub fn allan_dev<'py>(
             ms.len()
         ];
         variances_into(kind, phase, dt, &ms, &mut est)?;
-        match ms.iter().zip(&est).find(|(_, e)| !e.var.is_finite()) {
-            Some((m, e)) => Err(WaveletError::Overflow {
-                what: "variance",
-                at: format!("m = {m}"),
-                value: e.var,
-            }),
-            None => Ok((ms, est)),
-        }
+        check_finite_variances(&ms, &est)?;
+        Ok((ms, est))
     })?;
     let d = PyDict::new(py_);
     let pairs: Vec<(usize, Estimate)> = ms.iter().copied().zip(est).collect();

@@ -140,15 +140,11 @@ pub fn analysis_largest<'py>(
     let spec: so_core::ModelSpec = py(largest.parse())?;
     let x = samples(&data)?;
     let lines = py(py_.detach(|| so_spectral::significant_lines(&x, fs)))?;
-    Ok(match lines.first() {
-        Some(line) => {
-            let with = so_gmwm::with_resonator(&spec);
-            let added = with != spec;
-            (
-                with.to_string(),
-                added.then_some((line.peak, line.fraction)),
-            )
-        }
+    let resonance = lines
+        .first()
+        .and_then(|line| Some((so_gmwm::with_resonator(&spec)?, line)));
+    Ok(match resonance {
+        Some((with, line)) => (with.to_string(), Some((line.peak, line.fraction))),
         None => (spec.to_string(), None),
     })
 }

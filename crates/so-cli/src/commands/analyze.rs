@@ -93,13 +93,10 @@ impl Candidates {
     /// ([`so_spectral::significant_lines`]), and the line that made it gain a resonator
     /// ([`with_resonator`]).
     fn for_channel<'a>(&self, lines: &'a [SpectralLine]) -> (ModelSpec, Option<&'a SpectralLine>) {
-        match lines.first() {
-            Some(line) if self.resonator => {
-                let largest = with_resonator(&self.largest);
-                let added = largest != self.largest;
-                (largest, added.then_some(line))
-            }
-            _ => (self.largest.clone(), None),
+        let line = lines.first().filter(|_| self.resonator);
+        match line.and_then(|line| Some((with_resonator(&self.largest)?, line))) {
+            Some((largest, line)) => (largest, Some(line)),
+            None => (self.largest.clone(), None),
         }
     }
 }

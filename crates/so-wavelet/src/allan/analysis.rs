@@ -9,7 +9,7 @@ use crate::WaveletError;
 use crate::allan::b1::{B1_MIN_MEANS, identify_b1};
 use crate::allan::ci::{check_level, chi_square_interval, gaussian_interval};
 use crate::allan::edf::{EdfMethod, clamp_alpha, edf_with, has_edf};
-use crate::allan::estimator::{Estimate, variances_into};
+use crate::allan::estimator::{Estimate, check_finite_variances, variances_into};
 use crate::allan::model_edf::ModelEdf;
 use crate::allan::noise_id::{MIN_POINTS, NoiseId, identify_noise, identify_noise_into};
 use crate::allan::phase::{check_dt, phase_undetrended, to_phase_into};
@@ -233,13 +233,7 @@ pub fn allan_of_phase(
         },
     );
     estimated?;
-    if let Some((&m, e)) = ms.iter().zip(&est).find(|(_, e)| !e.var.is_finite()) {
-        return Err(WaveletError::Overflow {
-            what: "variance",
-            at: format!("m = {m}"),
-            value: e.var,
-        });
-    }
+    check_finite_variances(&ms, &est)?;
     let ids = ids?;
     let mut alphas: Vec<AlphaChoice> = match params.noise {
         NoiseModel::Alpha(a) => ms.iter().map(|_| (a, AlphaSource::Given, None)).collect(),

@@ -587,6 +587,22 @@ fn check_cluster(kind: AllanKind, nx: usize, m: usize) -> Result<(), WaveletErro
     Ok(())
 }
 
+/// A [`WaveletError::Overflow`] for the first cluster size whose estimate is not finite (a
+/// record whose squared differences overflow), so that no NaN/∞ deviation reaches a caller.
+///
+/// # Errors
+/// That overflow.
+pub fn check_finite_variances(ms: &[usize], est: &[Estimate]) -> Result<(), WaveletError> {
+    match ms.iter().zip(est).find(|(_, e)| !e.var.is_finite()) {
+        Some((m, e)) => Err(WaveletError::Overflow {
+            what: "variance",
+            at: format!("m = {m}"),
+            value: e.var,
+        }),
+        None => Ok(()),
+    }
+}
+
 /// Estimates of `kind` at every cluster size of `ms`, written into `out` (same length).
 ///
 /// The overlapping AVAR of a grid of up to 64 cluster sizes is summed in one fused,

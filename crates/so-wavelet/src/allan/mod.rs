@@ -45,7 +45,7 @@ pub use analysis::{
     AllanParams, AllanPoint, AllanResult, AlphaSource, CiMethod, DEFAULT_CI_LEVEL, NoiseModel,
     allan, allan_of_phase, phase_into,
 };
-pub use estimator::{Estimate, variance_from_phase, variances_into};
+pub use estimator::{Estimate, check_finite_variances, variance_from_phase, variances_into};
 pub use grid::TauGrid;
 pub use identify::{IeeeCoefficients, IeeeTerm, IeeeValue, identify, identify_series};
 pub use kind::AllanKind;
