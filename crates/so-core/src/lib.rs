@@ -23,6 +23,7 @@ pub mod simulate;
 pub mod spec;
 pub mod state_space;
 mod theory;
+pub use theory::GeometricAutocovariance;
 
 pub use contaminate::{Contaminant, Contamination, Contaminator, Event};
 pub use error::{CoreError, Result};

@@ -34,19 +34,46 @@ impl Process {
         Ok(self.autocovariances(lag, dt)?[lag])
     }
 
+    /// The autocovariance of AR1, GM and ARMA11, geometric from lag 1 on:
+    /// $\gamma(k) = \gamma(1)\, r^{k-1}$, $k \ge 1$ (docs/theory.md §2.5–§2.7); `None` for
+    /// every other process. [`Process::autocovariances`] evaluates it by the recurrence of
+    /// [`GeometricAutocovariance::iter`], so a caller that walks the lags itself (without an
+    /// N-long vector) gets the same values to the last bit.
+    ///
+    /// Errors: an invalid `dt` (GM).
+    pub fn geometric_autocovariance(&self, dt: f64) -> Result<Option<GeometricAutocovariance>> {
+        self.check_sampling(dt)?;
+        let form = |gamma0: f64, gamma1: f64, ratio: f64| GeometricAutocovariance {
+            gamma0,
+            gamma1,
+            ratio,
+        };
+        Ok(match self {
+            Process::Ar1(p) => {
+                let g0 = p.stationary_variance();
+                Some(form(g0, g0 * p.phi(), p.phi()))
+            }
+            Process::GaussMarkov(p) => {
+                let ar = p.to_ar1(dt);
+                Some(form(p.sigma2(), p.sigma2() * ar.phi(), ar.phi()))
+            }
+            Process::Arma11(p) => {
+                let (phi, theta, s2) = (p.phi(), p.theta(), p.sigma2());
+                let g0 = s2 * (1.0 + 2.0 * phi * theta + theta * theta) / (1.0 - phi * phi);
+                let g1 = s2 * (1.0 + phi * theta) * (phi + theta) / (1.0 - phi * phi);
+                Some(form(g0, g1, phi))
+            }
+            _ => None,
+        })
+    }
+
     /// Autocovariances $\gamma(k)$, $k = 0, \dots,$ `max_lag` \[u²\].
     pub fn autocovariances(&self, max_lag: usize, dt: f64) -> Result<Vec<f64>> {
         self.check_sampling(dt)?;
         let n = max_lag + 1;
-        let geometric = |gamma0: f64, gamma1: f64, ratio: f64| -> Vec<f64> {
-            let mut out = vec![gamma0; n];
-            let mut value = gamma1;
-            for slot in out.iter_mut().skip(1) {
-                *slot = value;
-                value *= ratio;
-            }
-            out
-        };
+        if let Some(geometric) = self.geometric_autocovariance(dt)? {
+            return Ok(geometric.iter().take(n).collect());
+        }
         let mut out = vec![0.0; n];
         match self {
             Process::WhiteNoise(p) => out[0] = p.sigma2(),
@@ -56,25 +83,11 @@ impl Process {
                     out[1] = -p.q2();
                 }
             }
-            Process::Ar1(p) => {
-                let g0 = p.stationary_variance();
-                out = geometric(g0, g0 * p.phi(), p.phi());
-            }
-            Process::GaussMarkov(p) => {
-                let ar = p.to_ar1(dt);
-                out = geometric(p.sigma2(), p.sigma2() * ar.phi(), ar.phi());
-            }
             Process::Ma1(p) => {
                 out[0] = p.sigma2() * (1.0 + p.theta() * p.theta());
                 if n > 1 {
                     out[1] = p.sigma2() * p.theta();
                 }
-            }
-            Process::Arma11(p) => {
-                let (phi, theta, s2) = (p.phi(), p.theta(), p.sigma2());
-                let g0 = s2 * (1.0 + 2.0 * phi * theta + theta * theta) / (1.0 - phi * phi);
-                let g1 = s2 * (1.0 + phi * theta) * (phi + theta) / (1.0 - phi * phi);
-                out = geometric(g0, g1, phi);
             }
             Process::Ar(p) => {
                 out = arma::arma_autocovariances(p.phi(), &[], p.sigma2(), max_lag)
@@ -96,6 +109,9 @@ impl Process {
                     let part = Process::GaussMarkov(gm.clone()).autocovariances(max_lag, dt)?;
                     out.iter_mut().zip(part).for_each(|(o, v)| *o += v);
                 }
+            }
+            Process::Ar1(_) | Process::GaussMarkov(_) | Process::Arma11(_) => {
+                unreachable!("geometric autocovariances are returned above")
             }
             Process::RandomWalk(_)
             | Process::Drift(_)
@@ -187,4 +203,26 @@ fn polynomial_gain(coefficients: &[f64], sign: f64, omega: f64) -> f64 {
         im -= sign * c * angle.sin();
     }
     re * re + im * im
+}
+
+/// γ(0), γ(1) and the ratio r of a geometric autocovariance, γ(k) = γ(1)·r^(k−1) for k ≥ 1
+/// (see [`Process::geometric_autocovariance`]) \[u², u², 1\].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GeometricAutocovariance {
+    /// γ(0) \[u²\].
+    pub gamma0: f64,
+    /// γ(1) \[u²\].
+    pub gamma1: f64,
+    /// r = γ(k + 1)/γ(k) for k ≥ 1.
+    pub ratio: f64,
+}
+
+impl GeometricAutocovariance {
+    /// γ(0), γ(1), γ(2), … by γ(k + 1) = r·γ(k) (an endless iterator).
+    pub fn iter(&self) -> impl Iterator<Item = f64> + use<> {
+        let ratio = self.ratio;
+        std::iter::once(self.gamma0).chain(std::iter::successors(Some(self.gamma1), move |v| {
+            Some(v * ratio)
+        }))
+    }
 }

@@ -24,9 +24,14 @@
 //! filter width (M_J = 1 for J = log2 N): there ν̂_J is a single squared coefficient with
 //! variance 2ν⁴, not (2/M)Σγ².
 //!
-//! Cost: one variogram table of N + 1 values (O(N)), then for each pair j ≤ k only the lags
-//! where γ_jk ≠ 0: |τ| < L_j + L_k plus the decay length of the slowest AR/GM component
-//! (where |γ(k)| falls below 1e−9·γ(0)), O(J·N) in all, no N × J matrix. Per-sample units.
+//! Cost: one variogram table of N + 1 values (O(N) additions per component; a component's
+//! autocovariance is computed only out to twice its support), then for each pair j ≤ k a sum
+//! over the lags where γ_jk ≠ 0, |τ| < L_j + L_k plus the decay length of the slowest AR/GM
+//! component (where |γ(k)| falls below 1e−9·γ(0)). Of that range only the ≤ 11 critical lags'
+//! neighbourhoods are not polynomials: within the reach of the short-memory components they
+//! are summed lag by lag, within a slow exponential's reach in pieces of a 32-node rule, and
+//! every stretch beyond from 8 nodes; O(1) nodes per pair for a slow exponential, whatever its
+//! decay length, and never an N × J matrix. Per-sample units.
 
 use nalgebra::DMatrix;
 use so_core::{Model, Process};
@@ -36,23 +41,58 @@ use crate::error::{GmwmError, Result};
 /// |γ(k)| below this fraction of γ(0) ends an AR/GM component's support (γ² below 1e−18).
 const DECAY: f64 = 1e-9;
 
-/// Reusable buffers of [`ModelCovariance::covariance_into`] (the variogram table).
+/// Lags summed one by one on each side of a critical lag beyond the reach of the components
+/// that are tabulated lag by lag (none when every component is a polynomial or a slow
+/// exponential there).
+const WINDOW: i64 = 64;
+
+/// A single exponential (AR1 with φ > 0, GM) reaching further than this many lags is slow: near
+/// the critical lags it is summed in pieces of the rule [`PIECE_NODES`] instead of lag by lag.
+const SLOW_REACH: usize = 1024;
+
+/// λ·h of a piece of half-length h for a slow exponential of decay rate λ = −ln φ. On a piece
+/// without a kink the summand is c·(p + E)², p of degree ≤ 3 (WN, QN, RW, the linear parts), c
+/// linear, E a sum of exponentials of rate ≤ λ: the 32-node rule sums c·p² (degree 7) exactly,
+/// c·p·E to the degree-27 approximation error of e^{λhs} on [−1, 1], about
+/// 2·(λh/2)²⁸/28! ≈ 2e−21, and c·E² (rate 2λ, degree 30) to 2·(λh)³¹/31! ≈ 1e−15, relative.
+const PIECE_SPAN: f64 = 4.0;
+
+/// Nodes of a slow exponential's piece rule (exact for degree ≤ 31).
+const PIECE_NODES: usize = 32;
+
+/// Shortest piece (a power of two) summed by the piece rule; shorter ones lag by lag.
+const MIN_PIECE_LOG2: u32 = 7;
+
+/// Nodes of a polynomial stretch's rule (exact for degree ≤ 7).
+const NODES: usize = 8;
+
+/// Reusable buffers of [`ModelCovariance::covariance_into`]: the variogram table and the piece
+/// rules (one per power-of-two length).
 #[derive(Debug, Clone, Default)]
 pub struct ModelCovariance {
     variogram: Vec<f64>,
+    /// `pieces[i]` sums 2^(i + [`MIN_PIECE_LOG2`]) consecutive lags.
+    pieces: Vec<Option<NodeRule<PIECE_NODES>>>,
+}
+
+/// A region around every critical lag and how it is summed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Zone {
+    /// Half-width: lags within it of a critical lag.
+    half: i64,
+    /// log2 of the piece length, `None` for lag by lag.
+    piece_log2: Option<u32>,
 }
 
 /// What the pair sums need besides the variogram.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct Terms {
     /// Extra lags beyond the filters' overlap where γ_jk ≠ 0.
     reach: usize,
-    /// Lags summed one by one around each critical lag: the reach of the components that are
-    /// not slow exponentials (see [`SLOW_REACH`]).
-    window_reach: usize,
-    /// Largest decay rate −ln φ of the slow exponential components (0 without any): the
-    /// polynomial stretches are cut into pieces of half-length [`PIECE`]/rate.
-    slow_rate: f64,
+    /// Nested zones, innermost (lag by lag, around the kinks of the tabulated components) first,
+    /// then one per slow exponential (fastest first) where its exponential part is not yet a
+    /// polynomial to 1e−9; beyond the last one every stretch is a polynomial.
+    zones: Vec<Zone>,
     /// Drift slope ω (per sample), 0 without DR.
     omega: f64,
     /// κ₄ of the QN angle error (≤ 0), 0 without QN.
@@ -94,10 +134,10 @@ impl ModelCovariance {
             });
         }
         let terms = self.fill_variogram(model, n, dt)?;
-        let v = &self.variogram;
+        self.prepare_pieces(&terms);
         for a in 0..levels {
             for b in a..levels {
-                let value = pair(v, n, a + 1, b + 1, &terms);
+                let value = self.pair(n, a + 1, b + 1, &terms);
                 out[a * levels + b] = value;
                 out[b * levels + a] = value;
             }
@@ -141,19 +181,27 @@ impl ModelCovariance {
     }
 
     /// The variogram table V(0..=n) of the noise components, and the other terms.
+    ///
+    /// Only γ_jk enters the covariance, a fourth difference of V that annihilates every
+    /// polynomial of degree ≤ 2 (Σ c_a = 0, Σ a·c_a = 0). A slow exponential whose support
+    /// reaches the record's length (close to a random constant over it) is tabulated as
+    /// V(n) − γ(0)·n² = 2γ(0)·Σ_{i<n}(n − i)(φ^i − 1): a sum of terms of one sign, where V itself
+    /// would be a small difference of values near γ(0)·n² (a GM of β = 1e−12, σ² = 1.5e7
+    /// summed from V gave V_11 × 10⁵).
     fn fill_variogram(&mut self, model: &Model, n: usize, dt: f64) -> Result<Terms> {
         let v = &mut self.variogram;
-        // Slow single exponentials (rate, reach), split by `split_slow`.
-        let mut slow = Vec::new();
         v.clear();
         v.resize(n + 1, 0.0);
         let mut terms = Terms {
             reach: 0,
-            window_reach: 0,
-            slow_rate: 0.0,
+            zones: Vec::new(),
             omega: 0.0,
             kappa4: 0.0,
         };
+        // The reach of the components tabulated lag by lag, and the slow exponentials
+        // (rate, reach).
+        let mut tabulated_reach = 0;
+        let mut slow = Vec::new();
         for c in model.components() {
             match c {
                 Process::WhiteNoise(p) => {
@@ -164,9 +212,9 @@ impl ModelCovariance {
                 }
                 Process::QuantizationNoise(p) => {
                     // x = e_t − e_{t−1}: a sum of n ≥ 1 consecutive values is e_t − e_{t−n}.
+                    // V is constant for n ≥ 1: its only kink, at 0, is a critical lag.
                     v.iter_mut().skip(1).for_each(|o| *o += 2.0 * p.q2());
                     terms.reach = terms.reach.max(1);
-                    terms.window_reach = terms.window_reach.max(1);
                     terms.kappa4 += -1.2 * p.q2() * p.q2();
                 }
                 Process::RandomWalk(p) => {
@@ -188,70 +236,223 @@ impl ModelCovariance {
                     });
                 }
                 stationary => {
-                    let gamma = stationary.autocovariances(n, dt)?;
-                    let g0 = gamma[0].abs();
-                    let support = gamma
-                        .iter()
-                        .rposition(|g| g.abs() > DECAY * g0)
-                        .unwrap_or(0);
+                    let gamma = Autocovariance::of(stationary, n, dt)?;
+                    let support = gamma.support;
                     terms.reach = terms.reach.max(support + 1);
                     match slow_exponential_rate(stationary, dt) {
-                        // Not when it reaches beyond the record: then it is close to a random
-                        // constant over it, its γ_jk a small difference of large variogram
-                        // values, whose rounding the lag-by-lag sum averages and an 8-node rule
-                        // would not (a first step at GM β = 1e−12, σ² = 1.5e7 gave V_11 ×10⁵).
-                        Some(rate) if support + 1 > SLOW_REACH && support < n => {
+                        Some(rate) if support + 1 > SLOW_REACH => {
                             slow.push((rate, support + 1));
+                            if support >= n {
+                                gamma.add_shifted_variogram(v);
+                                continue;
+                            }
                         }
-                        _ => terms.window_reach = terms.window_reach.max(support + 1),
+                        _ => tabulated_reach = tabulated_reach.max(support + 1),
                     }
-                    // V(k) = V(k−1) + γ(0) + 2·Σ_{i=1}^{k−1} γ(i): only additions of the
-                    // (mostly positive) autocovariances, no cancellation for φ → 1.
-                    let mut partial = gamma[0];
-                    let mut total = 0.0;
-                    for k in 1..=n {
-                        total += partial;
-                        v[k] += total;
-                        partial += 2.0 * gamma[k];
-                    }
+                    gamma.add_variogram(v);
                 }
             }
         }
-        split_slow(&mut terms, &mut slow, n);
+        terms.zones = zones(tabulated_reach, &mut slow);
         Ok(terms)
+    }
+
+    /// The piece rules the zones of `terms` use (computed once per length and kept).
+    fn prepare_pieces(&mut self, terms: &Terms) {
+        let longest = terms.zones.iter().filter_map(|z| z.piece_log2).max();
+        let Some(longest) = longest else {
+            return;
+        };
+        let count = (longest - MIN_PIECE_LOG2 + 1) as usize;
+        for i in self.pieces.len()..count {
+            self.pieces
+                .push(NodeRule::new(1i64 << (i as u32 + MIN_PIECE_LOG2)));
+        }
+    }
+
+    /// Cov(ν̂²_j, ν̂²_k), j ≤ k (1-based levels).
+    ///
+    /// Away from the critical lags (a variogram argument τ + b·m_k − a·m_j crossing 0, or a kink
+    /// of c(τ)) by more than the correlation reach, every V term is one polynomial of degree ≤ 3
+    /// (WN linear, QN constant, RW cubic, AR/GM linear up to φ^n below 1e−9), so c·γ² is a
+    /// polynomial of degree ≤ 7 and its sum over such a stretch is exact from 8 nodes. Around
+    /// the ≤ 11 critical lags the tabulated components' reach is summed lag by lag and a slow
+    /// exponential's reach in pieces short against its decay length ([`PIECE_SPAN`]): O(reach)
+    /// per pair for the first, O(1) for the second, never O(N).
+    fn pair(&self, n: usize, j: usize, k: usize, terms: &Terms) -> f64 {
+        let (sums, low, high, critical) = lag_sums(&self.variogram, n, j, k, terms.reach as i64);
+        let (mut squares, mut linear) = (0.0, 0.0);
+        for (a, b, zone) in zoned_stretches(low, high, &critical, &terms.zones) {
+            let (s2, s1) = match zone.map(|z| (z, terms.zones[z].piece_log2)) {
+                Some((_, Some(log2))) => self.pieces_sum(&sums, a, b, log2),
+                Some((_, None)) => sums.direct(a, b),
+                None => sums.polynomial(a, b),
+            };
+            squares += s2;
+            linear += s1;
+        }
+        finish_pair(n, j, k, terms, squares, linear)
+    }
+
+    /// Σ over [a, b] in pieces of 2^`log2` lags, the rest in halving powers of two down to
+    /// 2^[`MIN_PIECE_LOG2`], the last < 2^[`MIN_PIECE_LOG2`] lags one by one.
+    fn pieces_sum(&self, sums: &LagSums<'_>, a: i64, b: i64, log2: u32) -> (f64, f64) {
+        let (mut s2, mut s1) = (0.0, 0.0);
+        let mut start = a;
+        let mut size = log2;
+        while size >= MIN_PIECE_LOG2 {
+            let len = 1i64 << size;
+            if b - start + 1 < len {
+                size -= 1;
+                continue;
+            }
+            let (x, y) = match &self.pieces[(size - MIN_PIECE_LOG2) as usize] {
+                Some(rule) => rule.sum(sums, start),
+                None => sums.direct(start, start + len - 1),
+            };
+            s2 += x;
+            s1 += y;
+            start += len;
+        }
+        if start <= b {
+            let (x, y) = sums.direct(start, b);
+            s2 += x;
+            s1 += y;
+        }
+        (s2, s1)
     }
 }
 
-/// Which slow exponentials (rate, reach) keep their lag-by-lag windows and which are summed in
-/// pieces: the split of least work, windows costing 22 lags per lag of reach (11 critical lags,
-/// both sides) and pieces 8 nodes per 2·[`PIECE`]/rate lags of the ≤ 2N lags of a pair (every
-/// lag when a piece is too short for the 8-node rule).
-fn split_slow(terms: &mut Terms, slow: &mut [(f64, usize)], n: usize) {
-    slow.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let cost = |windowed: usize| {
-        let reach = slow[..windowed]
-            .iter()
-            .map(|s| s.1)
-            .fold(terms.window_reach, usize::max);
-        let pieces = slow.get(windowed).map_or(0.0, |&(rate, _)| {
-            let piece = 2.0 * PIECE / rate;
-            let summed = if piece > 4.0 * NODES as f64 {
-                NODES as f64 / piece
-            } else {
-                1.0
+/// A stationary component's autocovariance up to where it matters: γ(0..=L) with every |γ(k)|,
+/// k > `support`, below [`DECAY`]·γ(0) and L ≥ 2·(support + 1 + [`WINDOW`]) (or the record),
+/// so that beyond L the variogram is linear to the rounding of its values (the tail there is
+/// below DECAY² of γ(0)). A geometric autocovariance is walked by so-core's own recurrence; the
+/// others are computed on doubling lengths.
+struct Autocovariance {
+    gamma: Vec<f64>,
+    support: usize,
+}
+
+impl Autocovariance {
+    fn of(process: &Process, n: usize, dt: f64) -> Result<Self> {
+        let mut len = 1024usize.min(n);
+        loop {
+            let gamma = match process.geometric_autocovariance(dt)? {
+                Some(g) => g.iter().take(len + 1).collect(),
+                None => process.autocovariances(len, dt)?,
             };
-            2.0 * n as f64 * summed
-        });
-        22.0 * (reach as f64 + WINDOW as f64) + pieces
+            let g0 = gamma[0].abs();
+            let support = gamma
+                .iter()
+                .rposition(|g| g.abs() > DECAY * g0)
+                .unwrap_or(0);
+            let enough = 2 * (support + 1 + WINDOW as usize);
+            if len >= n || len >= enough {
+                return Ok(Self { gamma, support });
+            }
+            len = enough.max(2 * len).min(n);
+        }
+    }
+
+    /// V(k) += Σ_{|i|<k}(k − |i|)·γ(i), k = 1..=n, as V(k) = V(k−1) + γ(0) + 2·Σ_{i=1}^{k−1} γ(i):
+    /// only additions of the (mostly positive) autocovariances, no cancellation for φ → 1.
+    fn add_variogram(&self, v: &mut [f64]) {
+        let gamma = &self.gamma;
+        let mut partial = gamma[0];
+        let mut total = 0.0;
+        for (k, o) in v.iter_mut().enumerate().skip(1) {
+            total += partial;
+            *o += total;
+            partial += 2.0 * gamma.get(k).copied().unwrap_or(0.0);
+        }
+    }
+
+    /// V(k) − γ(0)·k² += 2γ(0)·Σ_{i=1}^{k−1}(k − i)(ρ(i) − 1), ρ = γ/γ(0) (see
+    /// [`ModelCovariance::fill_variogram`]): increments of one sign.
+    fn add_shifted_variogram(&self, v: &mut [f64]) {
+        let gamma = &self.gamma;
+        let g0 = gamma[0];
+        let mut partial = 0.0;
+        let mut total = 0.0;
+        for (k, o) in v.iter_mut().enumerate().skip(1) {
+            total += partial;
+            *o += total;
+            let deficit = gamma.get(k).map_or(-g0, |g| g - g0);
+            partial += 2.0 * deficit;
+        }
+    }
+}
+
+/// The zones around the critical lags: lag by lag within `tabulated_reach` (+ [`WINDOW`]), then
+/// for each slow exponential (rate, reach), fastest first, pieces of length
+/// 2^⌊log2(2·[`PIECE_SPAN`]/rate)⌋ out to its reach (+ WINDOW) where that reach is beyond the
+/// zones inside.
+fn zones(tabulated_reach: usize, slow: &mut [(f64, usize)]) -> Vec<Zone> {
+    let half = if tabulated_reach > 0 {
+        tabulated_reach as i64 + WINDOW
+    } else {
+        0
     };
-    let windowed = (0..=slow.len())
-        .min_by(|&a, &b| cost(a).total_cmp(&cost(b)))
-        .unwrap_or(0);
-    terms.window_reach = slow[..windowed]
-        .iter()
-        .map(|s| s.1)
-        .fold(terms.window_reach, usize::max);
-    terms.slow_rate = slow.get(windowed).map_or(0.0, |s| s.0);
+    let mut zones = vec![Zone {
+        half,
+        piece_log2: None,
+    }];
+    slow.sort_by(|a, b| b.0.total_cmp(&a.0));
+    for &(rate, reach) in slow.iter() {
+        let half = reach as i64 + WINDOW;
+        if half <= zones.last().map_or(0, |z| z.half) {
+            continue;
+        }
+        let piece = 2.0 * PIECE_SPAN / rate;
+        let log2 = if piece >= 2f64.powi(62) {
+            62
+        } else {
+            (piece as u64).max(1).ilog2()
+        };
+        zones.push(Zone {
+            half,
+            piece_log2: (log2 >= MIN_PIECE_LOG2).then_some(log2),
+        });
+    }
+    zones
+}
+
+/// [low, high] cut at every zone boundary around the critical lags: (first, last, zone index)
+/// with `None` beyond every zone; neighbours of one zone are merged (no critical lag lies
+/// inside a stretch: each is in the innermost zone, which is summed lag by lag).
+fn zoned_stretches(
+    low: i64,
+    high: i64,
+    critical: &[i64],
+    zones: &[Zone],
+) -> Vec<(i64, i64, Option<usize>)> {
+    let mut cuts = vec![low, high + 1];
+    for &c in critical {
+        for z in zones {
+            for cut in [c - z.half, c + z.half + 1] {
+                if cut > low && cut <= high {
+                    cuts.push(cut);
+                }
+            }
+        }
+    }
+    cuts.sort_unstable();
+    cuts.dedup();
+    let zone_of = |tau: i64| {
+        zones
+            .iter()
+            .position(|z| critical.iter().any(|&c| (tau - c).abs() <= z.half))
+    };
+    let mut out: Vec<(i64, i64, Option<usize>)> = Vec::new();
+    for w in cuts.windows(2) {
+        let (a, b) = (w[0], w[1] - 1);
+        let zone = zone_of(a);
+        match out.last_mut() {
+            Some(last) if last.2 == zone && last.1 + 1 == a => last.1 = b,
+            _ => out.push((a, b, zone)),
+        }
+    }
+    out
 }
 
 /// −ln φ of a component whose autocovariance is one decaying exponential σ²φ^|k|, φ ∈ (0, 1)
@@ -284,26 +485,6 @@ pub fn model_wv_covariance(
 fn overlap(a1: i64, b1: i64, a2: i64, b2: i64) -> f64 {
     (b1.min(b2) - a1.max(a2) + 1).max(0) as f64
 }
-
-/// Lags summed one by one on each side of a critical lag (beyond the correlation reach).
-const WINDOW: i64 = 64;
-
-/// A single-exponential component reaching further than this many lags (and not beyond the
-/// record) is slow: it is not summed lag by lag around the critical lags (O(reach) per pair,
-/// O(N) for a correlation time near the record's length) but through the polynomial pieces of
-/// [`PIECE`].
-const SLOW_REACH: usize = 4096;
-
-/// Half-length of a polynomial piece times the slow decay rate λ. On a piece of half-length h
-/// without a kink the summand is c·(p + E)², p of degree ≤ 3 (WN, QN, RW and the linear parts),
-/// c linear and E a sum of exponentials of rate ≤ λ: the terms c·p² (degree 7) and c·E²
-/// (degree 1 times rate 2λ) are summed to rounding by the 8 nodes, and c·p·E, of degree 4
-/// times e^{λ h s}, is off by the degree-3 approximation error of that exponential, about
-/// (λh)⁴/192 of its size: 4e−13 at λh = 0.003.
-const PIECE: f64 = 0.003;
-
-/// Nodes of the exact discrete sum of a polynomial stretch (degree ≤ NODES − 1 = 7).
-const NODES: usize = 8;
 
 /// The lag sums of one pair of levels: S₂ = Σ c(τ)·γ(τ)², S₁ = Σ c(τ)·γ(τ).
 struct LagSums<'a> {
@@ -340,123 +521,125 @@ impl LagSums<'_> {
         })
     }
 
-    /// Σ_{τ=low}^{high} of a polynomial of degree ≤ 7, exactly, from 8 integer nodes: the
-    /// weights solve Σ_i w_i·s_i^k = Σ_τ s(τ)^k (k = 0..7, s = (τ − centre)/half-width), whose
-    /// right-hand sides are the centred power sums (Faulhaber).
+    /// Σ_{τ=low}^{high} of a polynomial of degree ≤ 7, exactly, from 8 integer nodes
+    /// ([`NodeRule`]); lag by lag when the stretch is too short for distinct nodes.
     fn polynomial(&self, low: i64, high: i64) -> (f64, f64) {
-        let centre = 0.5 * (low + high) as f64;
-        let half = 0.5 * (high - low) as f64;
-        let mut nodes = [0i64; NODES];
-        let mut s = [0.0; NODES];
-        for (i, (node, si)) in nodes.iter_mut().zip(s.iter_mut()).enumerate() {
-            *node = (centre + half * chebyshev(i)).round() as i64;
-            *si = (*node as f64 - centre) / half;
+        let len = high - low + 1;
+        if len <= 4 * NODES as i64 {
+            return self.direct(low, high);
         }
-        match node_weights(&s, high - low + 1) {
-            Some(w) => self.weighted(&nodes, &w),
+        match NodeRule::<NODES>::new(len) {
+            Some(rule) => rule.sum(self, low),
             None => self.direct(low, high),
         }
     }
+}
 
-    /// Σ w_i·(c·γ², c·γ) at the nodes.
-    fn weighted(&self, nodes: &[i64; NODES], w: &[f64; NODES]) -> (f64, f64) {
-        nodes
+/// The exact discrete sum Σ_{t=0}^{len−1} f(t) of a polynomial f of degree < K from K integer
+/// nodes near the Chebyshev points: the weights solve Σ_i w_i·T_k(s_i) = Σ_t T_k(s_t),
+/// k < K, s = (t − h)/h, h = (len − 1)/2 (well conditioned in the Chebyshev basis, unlike the
+/// monomials at K = 32), whose right-hand sides are exact from the Euler–Maclaurin formula,
+/// which terminates for a polynomial:
+///
+/// ```text
+/// Σ_t T_k(s_t) = h·∫T_k + 1 + Σ_{p≥1} B_2p/(2p)!·h^(1−2p)·2·T_k^(2p−1)(1)   (k even; 0 for k odd)
+/// ∫_{−1}^{1} T_k = 2/(1 − k²),   T_k^(r)(1) = Π_{i<r} (k² − i²)/(2i + 1)
+/// ```
+#[derive(Debug, Clone)]
+struct NodeRule<const K: usize> {
+    offsets: [i64; K],
+    weights: [f64; K],
+}
+
+/// B_2p/(2p)!, p = 1..=15 (the Euler–Maclaurin coefficients up to degree 31).
+const EULER_MACLAURIN: [f64; 15] = [
+    1.0 / 12.0,
+    -1.0 / 720.0,
+    1.0 / 30_240.0,
+    -1.0 / 1_209_600.0,
+    1.0 / 47_900_160.0,
+    -691.0 / 1_307_674_368_000.0,
+    1.0 / 74_724_249_600.0,
+    -3617.0 / 10_670_622_842_880_000.0,
+    43_867.0 / 5_109_094_217_170_944_000.0,
+    -174_611.0 / 802_857_662_698_291_200_000.0,
+    77_683.0 / 14_101_100_039_391_805_440_000.0,
+    -236_364_091.0 / 1_693_824_136_731_743_669_452_800_000.0,
+    657_931.0 / 186_134_520_519_971_831_808_000_000.0,
+    -3_392_780_147.0 / 37_893_265_687_455_865_519_472_640_000_000.0,
+    1_723_168_255_201.0 / 759_790_291_646_040_068_357_842_010_112_000_000.0,
+];
+
+impl<const K: usize> NodeRule<K> {
+    /// The rule for `len` lags; `None` if its nodes coincide or the system is singular.
+    fn new(len: i64) -> Option<Self> {
+        let h = 0.5 * (len - 1) as f64;
+        let mut offsets = [0i64; K];
+        let mut s = [0.0; K];
+        for (i, (o, si)) in offsets.iter_mut().zip(s.iter_mut()).enumerate() {
+            let x = -((2 * i + 1) as f64 * std::f64::consts::PI / (2 * K) as f64).cos();
+            *o = (h * (1.0 + x)).round() as i64;
+            *si = (*o as f64 - h) / h;
+        }
+        if offsets.windows(2).any(|w| w[0] == w[1]) {
+            return None;
+        }
+        let moments: Vec<f64> = (0..K).map(|k| chebyshev_moment(k, h)).collect();
+        let basis = DMatrix::from_fn(K, K, |k, i| chebyshev(k, s[i]));
+        let w = basis.lu().solve(&nalgebra::DVector::from_vec(moments))?;
+        let mut weights = [0.0; K];
+        weights.copy_from_slice(w.as_slice());
+        weights
             .iter()
-            .zip(w.iter())
-            .fold((0.0, 0.0), |(s2, s1), (&tau, wi)| {
-                let (a, b) = self.at(tau);
-                (s2 + wi * a, s1 + wi * b)
+            .all(|w| w.is_finite())
+            .then_some(Self { offsets, weights })
+    }
+
+    /// Σ over the `len` lags from `start`, as (c·γ², c·γ).
+    fn sum(&self, sums: &LagSums<'_>, start: i64) -> (f64, f64) {
+        self.offsets
+            .iter()
+            .zip(&self.weights)
+            .fold((0.0, 0.0), |(s2, s1), (&o, w)| {
+                let (a, b) = sums.at(start + o);
+                (s2 + w * a, s1 + w * b)
             })
     }
 }
 
-/// The i-th of the NODES Chebyshev points in [−1, 1].
-fn chebyshev(i: usize) -> f64 {
-    -((2 * i + 1) as f64 * std::f64::consts::PI / (2 * NODES) as f64).cos()
-}
-
-/// Weights of the exact discrete sum of a polynomial of degree ≤ 7 over `len` consecutive lags
-/// from nodes at the scaled positions `s` (see [`LagSums::polynomial`]); `None` if singular.
-fn node_weights(s: &[f64; NODES], len: i64) -> Option<[f64; NODES]> {
-    let len = len as f64;
-    let half = 0.5 * (len - 1.0);
-    let (n2, n4) = (len * len, len.powi(4));
-    let sums = [
-        len,
-        0.0,
-        len * (n2 - 1.0) / 12.0 / half.powi(2),
-        0.0,
-        len * (n2 - 1.0) * (3.0 * n2 - 7.0) / 240.0 / half.powi(4),
-        0.0,
-        len * (n2 - 1.0) * (3.0 * n4 - 18.0 * n2 + 31.0) / 1344.0 / half.powi(6),
-        0.0,
-    ];
-    let vandermonde = DMatrix::from_fn(NODES, NODES, |k, i| s[i].powi(k as i32));
-    let rhs = nalgebra::DVector::from_column_slice(&sums);
-    let w = vandermonde.lu().solve(&rhs)?;
-    let mut out = [0.0; NODES];
-    out.copy_from_slice(w.as_slice());
-    Some(out)
-}
-
-/// The 8-node rule of every piece of one length (the pieces of a slow exponential's stretches
-/// share it): node offsets from the piece's first lag and their weights.
-struct PieceRule {
-    len: i64,
-    offsets: [i64; NODES],
-    weights: Option<[f64; NODES]>,
-}
-
-impl PieceRule {
-    fn new(len: i64) -> Self {
-        let half = 0.5 * (len - 1) as f64;
-        let mut offsets = [0i64; NODES];
-        let mut s = [0.0; NODES];
-        for (i, (o, si)) in offsets.iter_mut().zip(s.iter_mut()).enumerate() {
-            *o = (half * (1.0 + chebyshev(i))).round() as i64;
-            *si = (*o as f64 - half) / half;
-        }
-        PieceRule {
-            len,
-            offsets,
-            weights: node_weights(&s, len),
-        }
+/// T_k(x) by the three-term recurrence.
+fn chebyshev(k: usize, x: f64) -> f64 {
+    let (mut prev, mut cur) = (1.0, x);
+    if k == 0 {
+        return 1.0;
     }
-
-    /// Σ over the piece starting at `start` (the direct sum if the rule is singular).
-    fn sum(&self, sums: &LagSums<'_>, start: i64) -> (f64, f64) {
-        match &self.weights {
-            Some(w) => sums.weighted(&self.offsets.map(|o| start + o), w),
-            None => sums.direct(start, start + self.len - 1),
-        }
+    for _ in 1..k {
+        (prev, cur) = (cur, 2.0 * x * cur - prev);
     }
+    cur
 }
 
-/// Cov(ν̂²_j, ν̂²_k), j ≤ k (1-based levels).
-///
-/// Away from the critical lags (a variogram argument τ + b·m_k − a·m_j crossing 0, or a kink
-/// of c(τ)) by more than the correlation reach, every V term is one polynomial of degree ≤ 3
-/// (WN linear, QN constant, RW cubic, AR/GM linear up to φ^n below 1e−9), so c·γ² is a
-/// polynomial of degree ≤ 7 and its sum over such a stretch is exact from 8 nodes. Only
-/// windows around the ≤ 11 critical lags are summed lag by lag: O(reach) per pair, not O(N).
-/// A slow single exponential (AR1, GM reaching beyond [`SLOW_REACH`] lags) keeps the windows
-/// at the other components' reach; the stretches are then summed in pieces short against its
-/// decay length ([`PIECE`]), O(N·rate) per pair.
-fn pair(v: &[f64], n: usize, j: usize, k: usize, terms: &Terms) -> f64 {
-    let (sums, low, high, critical) = lag_sums(v, n, j, k, terms.reach as i64);
-    let piece = if terms.slow_rate > 0.0 {
-        ((PIECE / terms.slow_rate) as i64).max(1)
-    } else {
-        i64::MAX
-    };
-    let (squares, linear) = stretched_sum(
-        &sums,
-        (low, high),
-        &critical,
-        terms.window_reach as i64,
-        piece,
-    );
-    finish_pair(n, j, k, terms, squares, linear)
+/// Σ_{t=0}^{2h} T_k((t − h)/h) by Euler–Maclaurin (see [`NodeRule`]).
+fn chebyshev_moment(k: usize, h: f64) -> f64 {
+    if k % 2 == 1 {
+        return 0.0;
+    }
+    let k2 = (k * k) as f64;
+    let mut sum = h * 2.0 / (1.0 - k2) + 1.0;
+    let mut derivative = 1.0;
+    let mut order = 0;
+    for (p, coefficient) in EULER_MACLAURIN.iter().enumerate() {
+        let r = 2 * p + 1;
+        if r > k {
+            break;
+        }
+        while order < r {
+            derivative *= (k2 - (order * order) as f64) / (2 * order + 1) as f64;
+            order += 1;
+        }
+        sum += coefficient * h.powi(1 - 2 * (p as i32 + 1)) * 2.0 * derivative;
+    }
+    sum
 }
 
 /// The summand of pair (j, k), its lag range and its critical lags.
@@ -492,59 +675,6 @@ fn lag_sums(
         norm: -1.0 / (8.0 * mj as f64 * mk as f64),
     };
     (sums, low, high, critical)
-}
-
-/// Σ over [low, high]: direct windows of half-width `reach` + [`WINDOW`] around the critical
-/// lags, polynomial stretches between, each cut into pieces of half-length ≤ `piece`.
-fn stretched_sum(
-    sums: &LagSums<'_>,
-    (low, high): (i64, i64),
-    critical: &[i64],
-    reach: i64,
-    piece: i64,
-) -> (f64, f64) {
-    let half = reach + WINDOW;
-    let mut windows: Vec<(i64, i64)> = critical
-        .iter()
-        .map(|&c| ((c - half).max(low), (c + half).min(high)))
-        .filter(|(a, b)| a <= b)
-        .collect();
-    windows.sort_unstable();
-    let (mut squares, mut linear) = (0.0, 0.0);
-    let mut add = |(a, b): (f64, f64)| {
-        squares += a;
-        linear += b;
-    };
-    let longest = piece.saturating_mul(2).saturating_add(1);
-    let rule = (longest < i64::MAX && longest > 4 * NODES as i64).then(|| PieceRule::new(longest));
-    let stretch = |from: i64, to: i64, add: &mut dyn FnMut((f64, f64))| {
-        let mut start = from;
-        while start <= to {
-            let end = to.min(start.saturating_add(longest - 1));
-            add(match &rule {
-                Some(r) if end - start + 1 == r.len => r.sum(sums, start),
-                _ if end - start + 1 > 4 * NODES as i64 => sums.polynomial(start, end),
-                _ => sums.direct(start, end),
-            });
-            start = end + 1;
-        }
-    };
-    let mut next = low;
-    for (a, b) in windows {
-        if b < next {
-            continue;
-        }
-        let a = a.max(next);
-        if a > next {
-            stretch(next, a - 1, &mut add);
-        }
-        add(sums.direct(a, b));
-        next = b + 1;
-    }
-    if next <= high {
-        stretch(next, high, &mut add);
-    }
-    (squares, linear)
 }
 
 /// Cov(ν̂²_j, ν̂²_k) from the lag sums, the drift term and the QN cumulant.
@@ -626,35 +756,160 @@ mod tests {
 
     type DVector = nalgebra::DVector<f64>;
 
-    #[test]
-    fn slow_exponentials_in_pieces_equal_the_lag_by_lag_sums() {
-        // A GM just above SLOW_REACH, an AR1 of φ = 0.999 (reach ≈ 2·10⁴), a GM of reach
-        // ≈ N/2 and a fast GM, with WN, RW and QN: V from the pieces
-        // against the sum lag by lag over every lag, every entry within 1e−10 relative (the
-        // pieces' bound is 4e−13 per piece; measured 2.1e−13 over the 136 entries).
-        let model: Model =
-            "WN(1)+RW(1e-6)+QN(0.1)+GM(4e-3,0.3)+AR1(0.999,1e-4)+GM(6e-4,2)+GM(0.3,0.5)"
-                .parse()
-                .unwrap();
-        let (n, levels) = (1usize << 16, 16);
+    /// The variogram of `model` as the plain cumulative sum of all N autocovariances (the
+    /// definition, no truncation): the reference of the fast paths. With `shift`, every GM is
+    /// tabulated as V − γ(0)·n² (the same γ_jk), from γ(k) − γ(0).
+    fn plain_variogram(model: &Model, n: usize, dt: f64, shift: bool) -> Vec<f64> {
+        let mut v = vec![0.0; n + 1];
+        for c in model.components() {
+            let gamma = match c {
+                Process::RandomWalk(p) => {
+                    let g2 = p.gamma2();
+                    v.iter_mut().enumerate().for_each(|(k, o)| {
+                        let k = k as f64;
+                        *o -= g2 * (k * k * k - k) / 6.0;
+                    });
+                    continue;
+                }
+                Process::Drift(_) => continue,
+                stationary => stationary.autocovariances(n, dt).unwrap(),
+            };
+            let g0 = if shift && matches!(c, Process::GaussMarkov(_)) {
+                gamma[0]
+            } else {
+                0.0
+            };
+            let (mut partial, mut total) = (gamma[0] - g0, 0.0);
+            for k in 1..=n {
+                total += partial;
+                v[k] += total;
+                partial += 2.0 * (gamma[k] - g0);
+            }
+        }
+        v
+    }
+
+    /// Every entry of V from `model`'s zones and pieces against the sum over every lag of
+    /// every pair from the plain variogram, relative to the diagonals (a cross term far below
+    /// them keeps the rounding of the variogram's large values).
+    fn worst_against_every_lag(
+        model: &Model,
+        n: usize,
+        levels: usize,
+        dt: f64,
+        shift: bool,
+    ) -> f64 {
         let mut fast = vec![0.0; levels * levels];
         let mut cov = ModelCovariance::new();
-        cov.covariance_into(&model, n, levels, 1.0, &mut fast)
+        cov.covariance_into(model, n, levels, dt, &mut fast)
             .unwrap();
-        let terms = cov.fill_variogram(&model, n, 1.0).unwrap();
-        assert!(terms.slow_rate > 0.0 && terms.window_reach < terms.reach);
+        let terms = cov.fill_variogram(model, n, dt).unwrap();
+        let plain = plain_variogram(model, n, dt, shift);
+        let exact = |j: usize, k: usize| {
+            let (sums, low, high, _) = lag_sums(&plain, n, j, k, n as i64);
+            let all = sums.direct(low, high);
+            finish_pair(n, j, k, &terms, all.0, all.1)
+        };
+        let diagonal: Vec<f64> = (1..=levels).map(|j| exact(j, j)).collect();
         let mut worst = 0.0f64;
         for a in 0..levels {
             for b in a..levels {
-                let (j, k) = (a + 1, b + 1);
-                let (sums, low, high, _) = lag_sums(&cov.variogram, n, j, k, terms.reach as i64);
-                let all = sums.direct(low, high);
-                let exact = finish_pair(n, j, k, &terms, all.0, all.1);
-                let rel = (fast[a * levels + b] - exact).abs() / exact.abs();
-                worst = worst.max(rel);
+                let reference = exact(a + 1, b + 1);
+                let scale = (diagonal[a] * diagonal[b]).sqrt();
+                worst = worst.max((fast[a * levels + b] - reference).abs() / scale);
             }
         }
+        worst
+    }
+
+    #[test]
+    fn slow_exponentials_in_pieces_equal_the_lag_by_lag_sums() {
+        // A GM just above SLOW_REACH, an AR1 of φ = 0.999 (reach ≈ 2·10⁴), a GM of reach
+        // ≈ N/2 and a fast GM, with WN, RW and QN: V from the zones (lag by lag near the
+        // kinks, 32-node pieces, 8-node polynomial stretches) against every lag of every pair
+        // of the untruncated variogram, within 1e−10 of the diagonals (the pieces' bound is
+        // 1e−15 per piece, the truncation at 1e−9·γ(0) enters squared).
+        let model: Model =
+            "WN(1)+RW(1e-6)+QN(0.1)+GM(2e-2,0.3)+AR1(0.999,1e-4)+GM(6e-4,2)+GM(0.3,0.5)"
+                .parse()
+                .unwrap();
+        let (n, levels) = (1usize << 16, 16);
+        let mut cov = ModelCovariance::new();
+        let terms = cov.fill_variogram(&model, n, 1.0).unwrap();
+        assert_eq!(terms.zones.len(), 4, "{:?}", terms.zones);
+        assert!(terms.zones[1..].iter().all(|z| z.piece_log2.is_some()));
+        let worst = worst_against_every_lag(&model, n, levels, 1.0, false);
         assert!(worst < 1e-10, "worst relative difference {worst:e}");
+    }
+
+    #[test]
+    fn gauss_markovs_beyond_the_record_in_pieces_equal_the_lag_by_lag_sums() {
+        // Supports of 8·N and 4000·N (β·Δt = 4e−5, 8e−8), with WN and RW: the shifted table
+        // summed in zones and pieces against every lag of every pair of the shifted plain
+        // table (the shift itself is checked against the quadratic form below). Variances
+        // keep |V(N)| near 10⁸, so that both sums' rounding (≈ 1e−16·V(N) per value) stays
+        // far below the tolerance.
+        let model: Model = "WN(1)+RW(1e-7)+GM(4e-5,0.03)+GM(8e-8,10)".parse().unwrap();
+        let worst = worst_against_every_lag(&model, 1 << 16, 16, 1.0, true);
+        assert!(worst < 1e-10, "worst relative difference {worst:e}");
+    }
+
+    #[test]
+    fn a_gauss_markov_beyond_the_record_matches_the_quadratic_form() {
+        // A GM of β·Δt = 1e−6 and σ² = 1e4 over N = 256 samples: close to a random constant,
+        // its Haar coefficients 10⁴ × smaller than the WN's at level 1. The quadratic form
+        // takes Σ_GM − σ²·11ᵀ, which the Haar filters annihilate exactly, from expm1; the
+        // variogram V itself would give the GM's part as a difference of values ≈ σ²·n².
+        let (n, levels, beta, s2) = (256, 8, 1e-6f64, 1e4);
+        let model: Model = format!("WN(1)+RW(1e-5)+GM({beta},{s2})").parse().unwrap();
+        let sigma = DMatrix::from_fn(n, n, |a, b| {
+            let (t, s) = (a + 1, b + 1);
+            let lag = t.abs_diff(s) as f64;
+            let wn = if a == b { 1.0 } else { 0.0 };
+            wn + 1e-5 * t.min(s) as f64 + s2 * (-beta * lag).exp_m1()
+        });
+        let v = model_wv_covariance(&model, n, levels, 1.0).unwrap();
+        for j in 1..=levels {
+            for k in j..=levels {
+                let expected = brute(&sigma, &DVector::zeros(n), None, n, j, k);
+                let scale = (v[(j - 1, j - 1)] * v[(k - 1, k - 1)]).sqrt();
+                let got = v[(j - 1, k - 1)];
+                assert!(
+                    (got - expected).abs() <= 1e-10 * scale,
+                    "({j}, {k}): {got} vs brute force {expected}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn node_rules_sum_polynomials_exactly() {
+        // Degree 31 with the 32-node rule and degree 7 with the 8-node rule, on lengths from the
+        // shortest used to 2²⁰, against the sum over every integer.
+        fn check<const K: usize>(len: i64) {
+            let rule = NodeRule::<K>::new(len).unwrap();
+            let h = 0.5 * (len - 1) as f64;
+            for degree in [0, 1, K - 2, K - 1] {
+                let f = |t: i64| chebyshev(degree, (t as f64 - h) / h) + 0.5;
+                let direct: f64 = (0..len).map(f).sum();
+                let nodes: f64 = rule
+                    .offsets
+                    .iter()
+                    .zip(&rule.weights)
+                    .map(|(&o, w)| w * f(o))
+                    .sum();
+                assert!(
+                    (nodes - direct).abs() <= 1e-12 * len as f64,
+                    "K = {K}, len {len}, degree {degree}: {nodes} vs {direct}"
+                );
+            }
+        }
+        for len in [33, 40, 100, 1000, 65_537] {
+            check::<NODES>(len);
+        }
+        for log2 in [MIN_PIECE_LOG2, 8, 12, 20] {
+            check::<PIECE_NODES>(1 << log2);
+        }
     }
 
     #[test]
@@ -718,31 +973,9 @@ mod tests {
     #[test]
     fn polynomial_stretches_sum_as_the_lag_by_lag_sum() {
         // N = 20000, 14 levels: stretches up to 10⁴ lags summed from 8 nodes each.
-        let model: Model = "QN(0.1)+WN(1)+RW(1e-4)+DR(1e-3)+GM(0.05,2)"
-            .parse()
-            .unwrap();
-        let (n, levels) = (20_000, 14);
-        let mut plan = ModelCovariance::new();
-        let terms = plan.fill_variogram(&model, n, 1.0).unwrap();
-        let reach = terms.reach as i64;
-        let both = |j: usize, k: usize| {
-            let (sums, low, high, critical) = lag_sums(&plan.variogram, n, j, k, reach);
-            let fast = stretched_sum(&sums, (low, high), &critical, reach, i64::MAX);
-            let slow = sums.direct(low, high);
-            (
-                finish_pair(n, j, k, &terms, fast.0, fast.1),
-                finish_pair(n, j, k, &terms, slow.0, slow.1),
-            )
-        };
-        for j in 1..=levels {
-            for k in j..=levels {
-                let (a, b) = both(j, k);
-                // On the correlation scale: a cross term far below its diagonals keeps the
-                // rounding of the variogram's large values (≈ 1e−16·V(N)).
-                let scale = (both(j, j).1 * both(k, k).1).sqrt();
-                assert!((a - b).abs() <= 1e-9 * scale, "({j}, {k}): {a} vs {b}");
-            }
-        }
+        let model: Model = "QN(0.1)+WN(1)+RW(1e-4)+GM(0.05,2)".parse().unwrap();
+        let worst = worst_against_every_lag(&model, 20_000, 14, 1.0, false);
+        assert!(worst < 1e-9, "worst relative difference {worst:e}");
     }
 
     #[test]

@@ -10,7 +10,7 @@
 //! W = L⁻¹·D⁻¹ never forms an explicit inverse of a badly scaled matrix.
 
 use nalgebra::{DMatrix, DVector};
-use so_wavelet::theory::{model_wv, model_wv_jacobian};
+use so_wavelet::theory::{model_wv, model_wv_and_jacobian};
 
 use crate::error::{GmwmError, Result};
 use crate::param::Parametrization;
@@ -93,8 +93,7 @@ pub fn wv_and_jacobian(
     dt: f64,
 ) -> Result<(Vec<f64>, DMatrix<f64>)> {
     let model = par.model(theta)?;
-    let nu = model_wv(&model, levels, dt)?;
-    let jac = model_wv_jacobian(&model, levels, dt)?;
+    let (nu, jac) = model_wv_and_jacobian(&model, levels, dt)?;
     let a = DMatrix::from_fn(levels, theta.len(), |j, p| jac[p][j]);
     Ok((nu, a))
 }

@@ -24,8 +24,8 @@
 //! S²·R(h) = Σ_{i<L} (i − m)·(i − m + h) = L(L² − 1)/12 + L·h²/4 − L·h²/2 = L·(L² − 1 − 3h²)/12
 //! ```
 //!
-//! (R(0) = 1/S: white noise gives 12σ²/(N³ − N)). The integer L·(L² − 1 − 3h²) is formed in
-//! i128, exactly: it changes sign at L ≈ √3·h, where f64 would cancel.
+//! (R(0) = 1/S: white noise gives 12σ²/(N³ − N)). The integer L² − 1 − 3h² is formed exactly in
+//! i64: it changes sign at L ≈ √3·h, where f64 would cancel.
 //!
 //! **Random walk** x_k = Σ_{i≤k} w_i, Var(w) = γ²: b̂ = Σ_i w_i·s_i with the suffix sums
 //! s_i = Σ_{k≥i} c_k = (N − i)·((N − 1 + i)/2 − m)/S = i(N − i)/(2S) (s_0 = 0, so x_0 = w_0 as
@@ -166,10 +166,19 @@ fn slope_denominator(n: usize) -> f64 {
     nf * (nf * nf - 1.0) / 12.0
 }
 
-/// S²·R(h) = L(L² − 1 − 3h²)/12, L = N − h (module doc), exact up to the final rounding.
+/// S²·R(h) = L(L² − 1 − 3h²)/12, L = N − h (module doc). The integer L² − 1 − 3h² is formed
+/// exactly (i64 below N = 2³⁰, where 3N² < 2⁶³; i128 above) and is exact in f64 while
+/// 3N² < 2⁵³ (N < 5.4·10⁷), so only the product and the division round there.
 fn scaled_weight_autocorrelation(n: usize, h: usize) -> f64 {
-    let (l, h) = ((n - h) as i128, h as i128);
-    (l * (l * l - 1 - 3 * h * h)) as f64 / 12.0
+    let l = n - h;
+    let bracket = if n < 1 << 30 {
+        let (l, h) = (l as i64, h as i64);
+        (l * l - 1 - 3 * h * h) as f64
+    } else {
+        let (l, h) = (l as i128, h as i128);
+        (l * l - 1 - 3 * h * h) as f64
+    };
+    l as f64 * bracket / 12.0
 }
 
 /// Var(b̂) of `n` samples of the single component `process` (u² per sample², module doc);
@@ -190,21 +199,51 @@ pub fn slope_variance(process: &Process, n: usize, dt: f64) -> Result<Option<f64
         Process::Drift(_) | Process::RandomConstant(_) => 0.0,
         Process::RandomRamp(p) => p.sigma2(),
         stationary => {
-            let gamma = match stationary.autocovariances(n - 1, dt) {
-                Ok(g) => g,
-                Err(CoreError::NotStationary { .. }) => return Ok(None),
-                Err(e) => return Err(e.into()),
+            let Some((gamma0, tail)) = stationary_tail(stationary, n, dt)? else {
+                return Ok(None);
             };
-            // Zero autocovariances (WN beyond lag 0, an AR/GM past underflow) add exactly +0:
-            // skipped, they cost the exact-integer weight of every lag of the record.
-            let tail: f64 = (1..n)
-                .filter(|&h| gamma[h] != 0.0)
-                .map(|h| gamma[h] * scaled_weight_autocorrelation(n, h))
-                .sum();
-            (gamma[0] * s + 2.0 * tail) / (s * s)
+            (gamma0 * s + 2.0 * tail) / (s * s)
         }
     };
     Ok(Some(variance))
+}
+
+/// γ(0) and Σ_{h=1}^{N−1} γ(h)·S²R(h) of a stationary component; `None` when it has no
+/// autocovariance. Zero autocovariances (WN beyond lag 0, an AR/GM past underflow) add exactly
+/// +0 and are skipped: a geometric one (AR1, GM, ARMA11) is walked by so-core's own recurrence
+/// until it underflows, without an N-long vector, so a long record costs no allocation.
+fn stationary_tail(process: &Process, n: usize, dt: f64) -> Result<Option<(f64, f64)>> {
+    let weighted = |(h, g): (usize, f64)| g * scaled_weight_autocorrelation(n, h);
+    if let Some(geometric) = process.geometric_autocovariance(dt)? {
+        let tail = geometric
+            .iter()
+            .enumerate()
+            .take(n)
+            .skip(1)
+            .take_while(|&(_, g)| g != 0.0)
+            .map(weighted)
+            .sum();
+        return Ok(Some((geometric.gamma0, tail)));
+    }
+    let support = match process {
+        Process::WhiteNoise(_) => 0,
+        Process::QuantizationNoise(_) | Process::Ma1(_) => 1,
+        _ => n - 1,
+    };
+    let gamma = match process.autocovariances(support.min(n - 1), dt) {
+        Ok(g) => g,
+        Err(CoreError::NotStationary { .. }) => return Ok(None),
+        Err(e) => return Err(e.into()),
+    };
+    let tail = gamma
+        .iter()
+        .copied()
+        .enumerate()
+        .skip(1)
+        .filter(|&(_, g)| g != 0.0)
+        .map(weighted)
+        .sum();
+    Ok(Some((gamma[0], tail)))
 }
 
 /// ω stays |ω| (the fit's ω ≥ 0); each DR component gets a derived `slope` (b̂ with its se and

@@ -71,8 +71,10 @@ fn ar1_eps(eps: Dd, sigma2: f64, m: f64) -> (f64, Vec<f64>) {
     let den = md * md * eps * eps * one_minus_phi2;
     // d/dφ of (1−φ)²(1−φ²) = −2(1−φ)(1 + φ − 2φ²) = −2ε²(3 − 2ε), free of cancellation.
     let dden = -(Dd::from(2.0) * md * md * eps * eps * (three - Dd::from(2.0) * eps));
-    let unit = num / den;
-    let dunit = (dnum * den - num * dden) / (den * den);
+    // One division: d(num/den) = (dnum − (num/den)·dden)/den.
+    let inverse = one / den;
+    let unit = num * inverse;
+    let dunit = (dnum - unit * dden) * inverse;
     (
         sigma2 * unit.to_f64(),
         vec![sigma2 * dunit.to_f64(), unit.to_f64()],

@@ -63,6 +63,14 @@ fn check_m(m: usize) -> Result<(), WaveletError> {
     Ok(())
 }
 
+/// Whether [`closed_av`] has a closed form for `process` (all but AR(p), ARMA(p,q), BI).
+fn has_closed_form(process: &Process) -> bool {
+    !matches!(
+        process,
+        Process::Ar(_) | Process::Arma(_) | Process::BiasInstability(_)
+    )
+}
+
 /// Closed-form (AV(m), ∂AV/∂θ) when the process has one; `None` for AR(p), ARMA(p,q), BI.
 fn closed_av(process: &Process, m: usize, dt: f64) -> Option<(f64, Vec<f64>)> {
     let m = m as f64;
@@ -160,13 +168,8 @@ pub fn wv_jacobian(
     process.check_sampling(dt)?;
     let n_params = process.params().len();
     let mut out = vec![vec![0.0; levels]; n_params];
-    if closed_av(process, 1, dt).is_some() {
-        for l in 0..levels {
-            let (_, d) = closed_av(process, 1usize << l, dt).expect("closed form exists");
-            for (column, dp) in out.iter_mut().zip(d) {
-                column[l] = 0.5 * dp;
-            }
-        }
+    if has_closed_form(process) {
+        closed_wv_and_jacobian(process, dt, &mut vec![0.0; levels], &mut out);
         return Ok(out);
     }
     let params = process.params();
@@ -201,6 +204,48 @@ pub fn wv_jacobian(
         }
     }
     Ok(out)
+}
+
+/// ν² (`nu[j−1]`) and ∂ν²/∂θ (`jacobian[p][j−1]`) of a process with a closed form, from one
+/// evaluation per level.
+fn closed_wv_and_jacobian(process: &Process, dt: f64, nu: &mut [f64], jacobian: &mut [Vec<f64>]) {
+    for (l, value) in nu.iter_mut().enumerate() {
+        if let Some((av, d)) = closed_av(process, 1usize << l, dt) {
+            *value = 0.5 * av;
+            for (column, dp) in jacobian.iter_mut().zip(d) {
+                column[l] = 0.5 * dp;
+            }
+        }
+    }
+}
+
+/// [`model_wv`] and [`model_wv_jacobian`] together: each closed form is evaluated once per
+/// level for both (the GMWM fit needs both at every step).
+///
+/// # Errors
+/// As [`model_wv_jacobian`].
+pub fn model_wv_and_jacobian(
+    model: &Model,
+    levels: usize,
+    dt: f64,
+) -> Result<(Vec<f64>, Vec<Vec<f64>>), WaveletError> {
+    check_levels(levels)?;
+    let mut nu = vec![0.0; levels];
+    let mut jacobian = Vec::new();
+    let mut part = vec![0.0; levels];
+    for c in model.components() {
+        c.check_sampling(dt)?;
+        if has_closed_form(c) {
+            let mut columns = vec![vec![0.0; levels]; c.params().len()];
+            closed_wv_and_jacobian(c, dt, &mut part, &mut columns);
+            jacobian.extend(columns);
+        } else {
+            part = wv_theoretical(c, levels, dt)?;
+            jacobian.extend(wv_jacobian(c, levels, dt)?);
+        }
+        nu.iter_mut().zip(&part).for_each(|(o, v)| *o += v);
+    }
+    Ok((nu, jacobian))
 }
 
 /// $\nu_j^2$ of a composite model (sum over its components, §1.4), $j = 1, \dots,$ `levels`.
