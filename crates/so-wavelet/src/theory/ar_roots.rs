@@ -60,15 +60,28 @@ pub(super) fn ar_wv(phi: &[f64], sigma2: f64, levels: usize) -> Option<Vec<f64>>
         }
     };
     let one = Complex::from(1.0);
+    // A real root's unit AR1 AV at every level at once.
+    let real_units: Vec<Vec<f64>> = z
+        .iter()
+        .filter(|zi| zi.im == 0.0)
+        .map(|zi| {
+            let mut units = vec![0.0; levels];
+            super::closed::ar1_dyadic(zi.re, 1.0 - zi.re * zi.re, levels, |l, av, _, _| {
+                units[l] = av;
+            });
+            units
+        })
+        .collect();
     // z^m for m = 2^l by repeated squaring (m reaches 2^39, beyond powi's i32).
     let mut powers = z.clone();
     let mut out = Vec::with_capacity(levels);
     for l in 0..levels {
         let m = (1u64 << l) as f64;
         let mut av = 0.0;
+        let mut real = real_units.iter();
         for ((zi, ai), zm) in z.iter().zip(&weights).zip(&powers) {
             if zi.im == 0.0 {
-                let unit = super::closed::ar1(zi.re, 1.0 - zi.re * zi.re, m).0;
+                let unit = real.next().map_or(0.0, |units| units[l]);
                 av += ai.re * unit;
                 continue;
             }

@@ -56,11 +56,36 @@ pub fn ar1(phi: f64, sigma2: f64, m: f64) -> (f64, Vec<f64>) {
 /// the digits of ε = −expm1(−βΔt). Numerator and denominator are evaluated in
 /// double-double: their (1 − φ)³ cancellation then costs nothing for ε ≳ 1e−8.
 fn ar1_eps(eps: Dd, sigma2: f64, m: f64) -> (f64, Vec<f64>) {
+    let phi = Dd::from(1.0) - eps;
+    let (av, d_phi, d_sigma2) = ar1_eps_at(eps, phi.powu(m as u64), sigma2, m);
+    (av, vec![d_phi, d_sigma2])
+}
+
+/// [`ar1_eps`] given φ^m: (AV, ∂/∂φ, ∂/∂σ²).
+///
+/// The double-double products need a fused multiply-add; without the CPU feature enabled at
+/// compile time each one is a call into libm, so on x86-64 CPUs with FMA the same code runs
+/// compiled for it ([`ar1_eps_at_fma`]): an FMA is exact either way, so both give the same bits.
+fn ar1_eps_at(eps: Dd, pm: Dd, sigma2: f64, m: f64) -> (f64, f64, f64) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU supports FMA, checked on the line above.
+        return unsafe { ar1_eps_at_fma(eps, pm, sigma2, m) };
+    }
+    ar1_eps_kernel(eps, pm, sigma2, m)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+fn ar1_eps_at_fma(eps: Dd, pm: Dd, sigma2: f64, m: f64) -> (f64, f64, f64) {
+    ar1_eps_kernel(eps, pm, sigma2, m)
+}
+
+#[inline(always)]
+fn ar1_eps_kernel(eps: Dd, pm: Dd, sigma2: f64, m: f64) -> (f64, f64, f64) {
     let one = Dd::from(1.0);
     let phi = one - eps;
     let md = Dd::from(m);
-    let mu = m as u64;
-    let pm = phi.powu(mu);
     let (phi2, pm2) = (phi * phi, pm * pm);
     let three = Dd::from(3.0);
     let four = Dd::from(4.0);
@@ -77,28 +102,89 @@ fn ar1_eps(eps: Dd, sigma2: f64, m: f64) -> (f64, Vec<f64>) {
     let dunit = (dnum - unit * dden) * inverse;
     (
         sigma2 * unit.to_f64(),
-        vec![sigma2 * dunit.to_f64(), unit.to_f64()],
+        sigma2 * dunit.to_f64(),
+        unit.to_f64(),
     )
+}
+
+/// AR1 through ε at the dyadic m = 2^l, l = 0..`levels`: `f(l, AV, ∂/∂φ, ∂/∂σ²)`, the same
+/// values as [`ar1_eps`] level by level (φ^(2^l) by repeated squaring is the product `powu`
+/// forms) without its log m multiplications per level.
+fn ar1_eps_dyadic(eps: Dd, sigma2: f64, levels: usize, mut f: impl FnMut(usize, f64, f64, f64)) {
+    let mut pm = Dd::from(1.0) - eps;
+    for l in 0..levels {
+        let (av, d_phi, d_sigma2) = ar1_eps_at(eps, pm, sigma2, (1u64 << l) as f64);
+        f(l, av, d_phi, d_sigma2);
+        pm = pm * pm;
+    }
+}
+
+/// AR1(φ, σ²) at m = 2^l, l = 0..`levels`: `f(l, AV, ∂/∂φ, ∂/∂σ²)` (as [`ar1`] per level).
+pub fn ar1_dyadic(phi: f64, sigma2: f64, levels: usize, f: impl FnMut(usize, f64, f64, f64)) {
+    ar1_eps_dyadic(Dd::from(1.0) - Dd::from(phi), sigma2, levels, f);
+}
+
+/// GM(β, σ²) at Δt and m = 2^l, l = 0..`levels`: `f(l, AV, ∂/∂β, ∂/∂σ²)` (as [`gm`] per
+/// level).
+pub fn gm_dyadic(
+    beta: f64,
+    sigma2: f64,
+    dt: f64,
+    levels: usize,
+    mut f: impl FnMut(usize, f64, f64, f64),
+) {
+    let map = GmToAr1::new(beta, sigma2, dt);
+    ar1_eps_dyadic(
+        Dd::from(map.eps),
+        map.innovation,
+        levels,
+        |l, av, d_phi, d_s2| {
+            let (d_beta, d_sigma2) = map.chain(d_phi, d_s2);
+            f(l, av, d_beta, d_sigma2);
+        },
+    );
+}
+
+/// GM's exact AR1 mapping φ = e^(−βΔt) = 1 − ε, σ_w² = σ²(1 − φ²), and its chain rule.
+struct GmToAr1 {
+    eps: f64,
+    innovation: f64,
+    dphi_dbeta: f64,
+    dinnov_dbeta: f64,
+    one_minus_phi2: f64,
+}
+
+impl GmToAr1 {
+    fn new(beta: f64, sigma2: f64, dt: f64) -> Self {
+        let eps = -(-beta * dt).exp_m1();
+        let phi = 1.0 - eps;
+        let one_minus_phi2 = eps * (2.0 - eps);
+        GmToAr1 {
+            eps,
+            innovation: sigma2 * one_minus_phi2,
+            dphi_dbeta: -dt * phi,
+            dinnov_dbeta: 2.0 * sigma2 * dt * phi * phi,
+            one_minus_phi2,
+        }
+    }
+
+    /// (∂/∂β, ∂/∂σ²) from the AR1's (∂/∂φ, ∂/∂σ_w²).
+    fn chain(&self, d_phi: f64, d_innovation: f64) -> (f64, f64) {
+        (
+            d_phi * self.dphi_dbeta + d_innovation * self.dinnov_dbeta,
+            d_innovation * self.one_minus_phi2,
+        )
+    }
 }
 
 /// GM($\beta$ \[1/s\], $\sigma^2$ stationary) at $\Delta t$: ($\mathrm{AV}$,
 /// $\lbrack \partial/\partial\beta, \partial/\partial\sigma^2 \rbrack$) via the exact AR1 mapping
 /// $\phi = e^{-\beta \Delta t}$, $\sigma_w^2 = \sigma^2 (1 - \phi^2)$ (docs/theory.md §2.7).
 pub fn gm(beta: f64, sigma2: f64, dt: f64, m: f64) -> (f64, Vec<f64>) {
-    let eps = -(-beta * dt).exp_m1();
-    let phi = 1.0 - eps;
-    let one_minus_phi2 = eps * (2.0 - eps);
-    let innovation = sigma2 * one_minus_phi2;
-    let (av, d) = ar1_eps(Dd::from(eps), innovation, m);
-    let dphi_dbeta = -dt * phi;
-    let dinnov_dbeta = 2.0 * sigma2 * dt * phi * phi;
-    (
-        av,
-        vec![
-            d[0] * dphi_dbeta + d[1] * dinnov_dbeta,
-            d[1] * one_minus_phi2,
-        ],
-    )
+    let map = GmToAr1::new(beta, sigma2, dt);
+    let (av, d) = ar1_eps(Dd::from(map.eps), map.innovation, m);
+    let (d_beta, d_sigma2) = map.chain(d[0], d[1]);
+    (av, vec![d_beta, d_sigma2])
 }
 
 /// MA1: ($\mathrm{AV}$, $\lbrack \partial/\partial\theta, \partial/\partial\sigma^2 \rbrack$).
@@ -148,4 +234,24 @@ pub fn sinusoid(amplitude: f64, freq_hz: f64, dt: f64, m: f64) -> (f64, Vec<f64>
         a2 * shape,
         vec![2.0 * amplitude * shape, a2 * dshape_du * du_df],
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_fma_build_of_the_ar1_form_gives_the_portable_bits() {
+        for eps in [0.7, 1e-3, 1e-9] {
+            let eps = Dd::from(eps);
+            let phi = Dd::from(1.0) - eps;
+            for m in [1u64, 8, 1 << 20] {
+                let pm = phi.powu(m);
+                assert_eq!(
+                    ar1_eps_at(eps, pm, 2.0, m as f64),
+                    ar1_eps_kernel(eps, pm, 2.0, m as f64)
+                );
+            }
+        }
+    }
 }

@@ -10,6 +10,9 @@ pub struct Dd {
     lo: f64,
 }
 
+// Inlined everywhere so that a caller compiled with FMA (closed::ar1_eps_at_fma) gets the
+// fused instruction instead of a call.
+#[inline(always)]
 fn two_sum(a: f64, b: f64) -> Dd {
     let s = a + b;
     let bb = s - a;
@@ -19,6 +22,7 @@ fn two_sum(a: f64, b: f64) -> Dd {
     }
 }
 
+#[inline(always)]
 fn two_prod(a: f64, b: f64) -> Dd {
     let p = a * b;
     Dd {
@@ -28,10 +32,12 @@ fn two_prod(a: f64, b: f64) -> Dd {
 }
 
 impl Dd {
+    #[inline(always)]
     pub fn from(x: f64) -> Self {
         Dd { hi: x, lo: 0.0 }
     }
 
+    #[inline(always)]
     pub fn to_f64(self) -> f64 {
         self.hi + self.lo
     }
@@ -52,6 +58,7 @@ impl Dd {
 
 impl Add for Dd {
     type Output = Dd;
+    #[inline(always)]
     fn add(self, o: Dd) -> Dd {
         let s = two_sum(self.hi, o.hi);
         let t = two_sum(self.lo, o.lo);
@@ -62,6 +69,7 @@ impl Add for Dd {
 
 impl Neg for Dd {
     type Output = Dd;
+    #[inline(always)]
     fn neg(self) -> Dd {
         Dd {
             hi: -self.hi,
@@ -72,6 +80,7 @@ impl Neg for Dd {
 
 impl Sub for Dd {
     type Output = Dd;
+    #[inline(always)]
     fn sub(self, o: Dd) -> Dd {
         self + (-o)
     }
@@ -79,6 +88,7 @@ impl Sub for Dd {
 
 impl Mul for Dd {
     type Output = Dd;
+    #[inline(always)]
     fn mul(self, o: Dd) -> Dd {
         let p = two_prod(self.hi, o.hi);
         two_sum(p.hi, p.lo + (self.hi * o.lo + self.lo * o.hi))
@@ -87,6 +97,7 @@ impl Mul for Dd {
 
 impl Div for Dd {
     type Output = Dd;
+    #[inline(always)]
     fn div(self, o: Dd) -> Dd {
         let q1 = self.hi / o.hi;
         let r = self - o * Dd::from(q1);

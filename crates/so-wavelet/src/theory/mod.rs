@@ -147,6 +147,12 @@ pub fn wv_theoretical(process: &Process, levels: usize, dt: f64) -> Result<Vec<f
             None => wv_generic(process, levels, dt),
         },
         Process::Arma(_) => wv_generic(process, levels, dt),
+        Process::Ar1(_) | Process::GaussMarkov(_) => {
+            let mut nu = vec![0.0; levels];
+            let mut jacobian = vec![vec![0.0; levels]; 2];
+            closed_wv_and_jacobian(process, dt, &mut nu, &mut jacobian);
+            Ok(nu)
+        }
         _ => (0..levels)
             .map(|l| Ok(0.5 * av_theoretical(process, 1usize << l, dt)?))
             .collect(),
@@ -209,6 +215,19 @@ pub fn wv_jacobian(
 /// ν² (`nu[j−1]`) and ∂ν²/∂θ (`jacobian[p][j−1]`) of a process with a closed form, from one
 /// evaluation per level.
 fn closed_wv_and_jacobian(process: &Process, dt: f64, nu: &mut [f64], jacobian: &mut [Vec<f64>]) {
+    let levels = nu.len();
+    let mut store = |l: usize, av: f64, d0: f64, d1: f64| {
+        nu[l] = 0.5 * av;
+        jacobian[0][l] = 0.5 * d0;
+        jacobian[1][l] = 0.5 * d1;
+    };
+    match process {
+        Process::Ar1(p) => return closed::ar1_dyadic(p.phi(), p.sigma2(), levels, &mut store),
+        Process::GaussMarkov(p) => {
+            return closed::gm_dyadic(p.beta(), p.sigma2(), dt, levels, &mut store);
+        }
+        _ => {}
+    }
     for (l, value) in nu.iter_mut().enumerate() {
         if let Some((av, d)) = closed_av(process, 1usize << l, dt) {
             *value = 0.5 * av;
