@@ -47,15 +47,149 @@ struct TimeColumn {
     verdict: Verdict,
 }
 
+/// A time field as read, before the origin of an integer column is known.
+#[derive(Debug, Clone, Copy)]
+enum Stamp {
+    /// A whole number of units other than seconds.
+    Integer(i64),
+    /// Seconds or a fraction of a unit.
+    Real(f64),
+}
+
 impl TimeColumn {
-    fn seconds(&mut self, raw: &str) -> Option<f64> {
-        if self.per_second != 1.0
+    /// The field's value, independent of the other lines (parsed off the reading thread).
+    fn parse(per_second: f64, raw: &str) -> Option<Stamp> {
+        if per_second != 1.0
             && let Ok(stamp) = raw.parse::<i64>()
         {
-            let origin = *self.origin.get_or_insert(stamp);
-            return Some(stamp.checked_sub(origin)? as f64 / self.per_second);
+            return Some(Stamp::Integer(stamp));
         }
-        raw.parse::<f64>().ok().map(|t| t / self.per_second)
+        raw.parse::<f64>().ok().map(Stamp::Real)
+    }
+
+    /// Seconds of a stamp; the first integer stamp sets the origin.
+    fn seconds(&mut self, stamp: Stamp) -> Option<f64> {
+        match stamp {
+            Stamp::Integer(stamp) => {
+                let origin = *self.origin.get_or_insert(stamp);
+                Some(stamp.checked_sub(origin)? as f64 / self.per_second)
+            }
+            Stamp::Real(t) => Some(t / self.per_second),
+        }
+    }
+}
+
+/// Data lines read and parsed per batch: the lines are read in order on the caller's thread,
+/// their fields parsed on all cores (a 1 GB six-column CSV took 4 s on one), and the rows then
+/// served, with their time checks, in order.
+const BATCH_LINES: usize = 1 << 16;
+
+/// The parsed rows of one batch; a line that did not parse ends it with its error, returned
+/// when the rows before it have been served (the error a line-by-line read would give).
+#[derive(Default)]
+struct Batch {
+    /// Row-major values, one per selected column.
+    values: Vec<f64>,
+    stamps: Vec<Stamp>,
+    lines: Vec<u64>,
+    error: Option<IoError>,
+    next: usize,
+}
+
+/// How a line is split and which fields are read: shared by the parsing threads.
+struct Layout<'a> {
+    delimiter: Delimiter,
+    columns: &'a [usize],
+    /// The time column and its units per second.
+    time: Option<(usize, f64)>,
+}
+
+impl Layout<'_> {
+    /// Parses `lines` into a batch (stopping at the first line that does not parse).
+    fn parse(&self, lines: &[(u64, String)]) -> Batch {
+        let mut batch = Batch {
+            values: Vec::with_capacity(lines.len() * self.columns.len()),
+            ..Batch::default()
+        };
+        for (line_number, text) in lines {
+            if let Err(e) = self.parse_line(*line_number, text, &mut batch) {
+                batch.error = Some(e);
+                break;
+            }
+            batch.lines.push(*line_number);
+        }
+        batch
+    }
+
+    fn parse_line(&self, line_number: u64, text: &str, batch: &mut Batch) -> Result<(), IoError> {
+        let fields = split(text, self.delimiter);
+        let field = |i: usize| -> Result<&str, IoError> {
+            fields.get(i).copied().ok_or(IoError::MissingField {
+                line: line_number,
+                fields: fields.len(),
+                column: i,
+            })
+        };
+        let not_a_number = |i: usize, raw: &str| IoError::NotANumber {
+            line: line_number,
+            column: i,
+            text: raw.to_string(),
+        };
+        let start = batch.values.len();
+        for &c in self.columns {
+            let raw = field(c)?;
+            match raw.parse::<f64>() {
+                Ok(v) => batch.values.push(v),
+                Err(_) => {
+                    batch.values.truncate(start);
+                    return Err(not_a_number(c, raw));
+                }
+            }
+        }
+        if let Some((column, per_second)) = self.time {
+            let raw = field(column).inspect_err(|_| batch.values.truncate(start))?;
+            match TimeColumn::parse(per_second, raw) {
+                Some(stamp) => batch.stamps.push(stamp),
+                None => {
+                    batch.values.truncate(start);
+                    return Err(not_a_number(column, raw));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// [`Layout::parse`] of `lines` split over the available cores, joined in order.
+    fn parse_parallel(&self, lines: &[(u64, String)]) -> Batch {
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let chunk = lines.len().div_ceil(threads.max(1)).max(1);
+        if threads < 2 || lines.len() < 2 * 1024 {
+            return self.parse(lines);
+        }
+        let parts: Vec<Batch> = std::thread::scope(|scope| {
+            let handles: Vec<_> = lines
+                .chunks(chunk)
+                .map(|part| scope.spawn(move || self.parse(part)))
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join()
+                        .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+                })
+                .collect()
+        });
+        let mut joined = Batch::default();
+        for part in parts {
+            joined.values.extend(part.values);
+            joined.stamps.extend(part.stamps);
+            joined.lines.extend(part.lines);
+            if part.error.is_some() {
+                joined.error = part.error;
+                break;
+            }
+        }
+        joined
     }
 }
 
@@ -70,6 +204,9 @@ pub(crate) struct TextReader {
     line: u64,
     pending_first: Option<(u64, String)>,
     path: String,
+    batch: Batch,
+    /// No data line is left to read (the batch may still hold rows).
+    exhausted: bool,
 }
 
 fn resolve(
@@ -245,6 +382,8 @@ impl TextReader {
             line: line_number,
             pending_first: (!is_header).then_some((line_number, first)),
             path: path.to_string(),
+            batch: Batch::default(),
+            exhausted: false,
         })
     }
 
@@ -282,37 +421,57 @@ impl TextReader {
         }
     }
 
+    /// Reads and parses the next batch of data lines (an empty batch at the end).
+    fn refill(&mut self) -> Result<(), IoError> {
+        let mut lines = Vec::with_capacity(BATCH_LINES);
+        while lines.len() < BATCH_LINES {
+            match self.next_line()? {
+                Some(line) => lines.push(line),
+                None => {
+                    self.exhausted = true;
+                    break;
+                }
+            }
+        }
+        let layout = Layout {
+            delimiter: self.delimiter,
+            columns: &self.columns,
+            time: self.time.as_ref().map(|t| (t.column, t.per_second)),
+        };
+        self.batch = layout.parse_parallel(&lines);
+        Ok(())
+    }
+
     /// Parses the next data row into `values` (one per selected column); false at the end.
     fn next_row(&mut self, values: &mut Vec<f64>) -> Result<bool, IoError> {
-        let Some((line_number, text)) = self.next_line()? else {
-            if let Some(time) = &mut self.time {
-                time.verdict.finish()?;
+        while self.batch.next == self.batch.lines.len() {
+            if let Some(e) = self.batch.error.take() {
+                return Err(e);
             }
-            return Ok(false);
-        };
-        let fields = split(&text, self.delimiter);
-        let field = |i: usize| -> Result<&str, IoError> {
-            fields.get(i).copied().ok_or(IoError::MissingField {
-                line: line_number,
-                fields: fields.len(),
-                column: i,
-            })
-        };
-        let not_a_number = |i: usize, raw: &str| IoError::NotANumber {
-            line: line_number,
-            column: i,
-            text: raw.to_string(),
-        };
-        values.clear();
-        for &c in &self.columns {
-            let raw = field(c)?;
-            values.push(raw.parse::<f64>().map_err(|_| not_a_number(c, raw))?);
+            if self.exhausted {
+                if let Some(time) = &mut self.time {
+                    time.verdict.finish()?;
+                }
+                return Ok(false);
+            }
+            self.refill()?;
         }
+        let row = self.batch.next;
+        self.batch.next += 1;
+        let width = self.columns.len();
+        values.clear();
+        values.extend_from_slice(&self.batch.values[row * width..(row + 1) * width]);
         if let Some(time) = &mut self.time {
-            let raw = field(time.column)?;
-            let t = time
-                .seconds(raw)
-                .ok_or_else(|| not_a_number(time.column, raw))?;
+            let (line_number, stamp) = (self.batch.lines[row], self.batch.stamps[row]);
+            // Only an integer stamp whose offset from the first overflows i64 fails here.
+            let t = time.seconds(stamp).ok_or_else(|| IoError::NotANumber {
+                line: line_number,
+                column: time.column,
+                text: match stamp {
+                    Stamp::Integer(i) => i.to_string(),
+                    Stamp::Real(t) => t.to_string(),
+                },
+            })?;
             time.verdict.check.observe(t, line_number)?;
         }
         Ok(true)

@@ -332,13 +332,21 @@ fn dyadic_ar1_and_gm_equal_the_per_level_closed_forms() {
     for (phi, sigma2) in [(0.3, 1.0), (0.999, 1e-4), (1.0 - 1e-9, 2.0), (-0.7, 0.5)] {
         closed::ar1_dyadic(phi, sigma2, 30, |l, av, d_phi, d_s2| {
             let (expected, d) = closed::ar1(phi, sigma2, (1u64 << l) as f64);
-            assert_eq!((av, d_phi, d_s2), (expected, d[0], d[1]), "AR1({phi}) level {l}");
+            assert_eq!(
+                (av, d_phi, d_s2),
+                (expected, d[0], d[1]),
+                "AR1({phi}) level {l}"
+            );
         });
     }
     for (beta, sigma2, dt) in [(0.3, 2.0, 0.01), (1e-7, 1e3, 1.0), (50.0, 1e-6, 0.005)] {
         closed::gm_dyadic(beta, sigma2, dt, 30, |l, av, d_beta, d_s2| {
             let (expected, d) = closed::gm(beta, sigma2, dt, (1u64 << l) as f64);
-            assert_eq!((av, d_beta, d_s2), (expected, d[0], d[1]), "GM({beta}) level {l}");
+            assert_eq!(
+                (av, d_beta, d_s2),
+                (expected, d[0], d[1]),
+                "GM({beta}) level {l}"
+            );
         });
     }
 }
