@@ -79,20 +79,23 @@ impl TimeColumn {
     }
 }
 
-/// Data lines read and parsed per batch: the lines are read in order on the caller's thread,
-/// their fields parsed on all cores (a 1 GB six-column CSV took 4 s on one), and the rows then
-/// served, with their time checks, in order.
-const BATCH_LINES: usize = 1 << 16;
+/// Bytes read per block: the block is read and cut at its last line end on the caller's
+/// thread, its lines split and parsed on all cores (a 1 GB six-column CSV took 4 s of one core
+/// line by line), and the rows then served, with their time checks, in order.
+const BLOCK_BYTES: usize = 1 << 24;
 
-/// The parsed rows of one batch; a line that did not parse ends it with its error, returned
-/// when the rows before it have been served (the error a line-by-line read would give).
+/// The parsed rows of one part of a block; a line that does not parse ends it with its error,
+/// returned when the rows before it have been served (the error a line-by-line read gives).
 #[derive(Default)]
 struct Batch {
     /// Row-major values, one per selected column.
     values: Vec<f64>,
     stamps: Vec<Stamp>,
+    /// Each row's line number.
     lines: Vec<u64>,
     error: Option<IoError>,
+    /// Lines of the part (data, comment and blank).
+    line_count: u64,
     next: usize,
 }
 
@@ -102,21 +105,37 @@ struct Layout<'a> {
     columns: &'a [usize],
     /// The time column and its units per second.
     time: Option<(usize, f64)>,
+    path: &'a str,
 }
 
 impl Layout<'_> {
-    /// Parses `lines` into a batch (stopping at the first line that does not parse).
-    fn parse(&self, lines: &[(u64, String)]) -> Batch {
-        let mut batch = Batch {
-            values: Vec::with_capacity(lines.len() * self.columns.len()),
-            ..Batch::default()
+    /// Parses the whole lines of `part`, the first numbered `first_line` (local numbers when
+    /// the part's place is not known yet; see [`Layout::parse_parallel`]).
+    fn parse(&self, part: &[u8], first_line: u64) -> Batch {
+        let mut batch = Batch::default();
+        let text = match std::str::from_utf8(part) {
+            Ok(text) => text,
+            Err(e) => {
+                batch.error = Some(IoError::Read {
+                    path: self.path.to_string(),
+                    cause: std::io::Error::new(std::io::ErrorKind::InvalidData, e),
+                });
+                return batch;
+            }
         };
-        for (line_number, text) in lines {
-            if let Err(e) = self.parse_line(*line_number, text, &mut batch) {
+        for (i, line) in text.split_terminator('\n').enumerate() {
+            let line_number = first_line + i as u64;
+            batch.line_count += 1;
+            let line = line.strip_suffix('\r').unwrap_or(line);
+            let trimmed = line.trim();
+            if trimmed.is_empty() || trimmed.starts_with('#') {
+                continue;
+            }
+            if let Err(e) = self.parse_line(line_number, line, &mut batch) {
                 batch.error = Some(e);
                 break;
             }
-            batch.lines.push(*line_number);
+            batch.lines.push(line_number);
         }
         batch
     }
@@ -136,40 +155,50 @@ impl Layout<'_> {
             text: raw.to_string(),
         };
         let start = batch.values.len();
-        for &c in self.columns {
-            let raw = field(c)?;
-            match raw.parse::<f64>() {
-                Ok(v) => batch.values.push(v),
-                Err(_) => {
-                    batch.values.truncate(start);
-                    return Err(not_a_number(c, raw));
-                }
+        let parsed = (|| {
+            for &c in self.columns {
+                let raw = field(c)?;
+                batch
+                    .values
+                    .push(raw.parse::<f64>().map_err(|_| not_a_number(c, raw))?);
             }
-        }
-        if let Some((column, per_second)) = self.time {
-            let raw = field(column).inspect_err(|_| batch.values.truncate(start))?;
-            match TimeColumn::parse(per_second, raw) {
-                Some(stamp) => batch.stamps.push(stamp),
-                None => {
-                    batch.values.truncate(start);
-                    return Err(not_a_number(column, raw));
-                }
+            if let Some((column, per_second)) = self.time {
+                let raw = field(column)?;
+                let stamp =
+                    TimeColumn::parse(per_second, raw).ok_or_else(|| not_a_number(column, raw))?;
+                batch.stamps.push(stamp);
             }
+            Ok(())
+        })();
+        if parsed.is_err() {
+            batch.values.truncate(start);
         }
-        Ok(())
+        parsed
     }
 
-    /// [`Layout::parse`] of `lines` split over the available cores, joined in order.
-    fn parse_parallel(&self, lines: &[(u64, String)]) -> Batch {
+    /// [`Layout::parse`] of `block` (whole lines, the first numbered `first_line`) cut at line
+    /// ends into one part per core; each part numbers its lines from 0 and the numbers are
+    /// shifted by the lines of the parts before it when the parts are joined in order.
+    fn parse_parallel(&self, block: &[u8], first_line: u64) -> Batch {
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let chunk = lines.len().div_ceil(threads.max(1)).max(1);
-        if threads < 2 || lines.len() < 2 * 1024 {
-            return self.parse(lines);
+        if threads < 2 || block.len() < 1 << 16 {
+            return self.parse(block, first_line);
         }
-        let parts: Vec<Batch> = std::thread::scope(|scope| {
-            let handles: Vec<_> = lines
-                .chunks(chunk)
-                .map(|part| scope.spawn(move || self.parse(part)))
+        let mut parts = Vec::with_capacity(threads);
+        let mut rest = block;
+        for t in (1..=threads).rev() {
+            let target = rest.len() / t;
+            let cut = match rest[target..].iter().position(|&b| b == b'\n') {
+                Some(i) if t > 1 => target + i + 1,
+                _ => rest.len(),
+            };
+            parts.push(&rest[..cut]);
+            rest = &rest[cut..];
+        }
+        let batches: Vec<Batch> = std::thread::scope(|scope| {
+            let handles: Vec<_> = parts
+                .iter()
+                .map(|part| scope.spawn(move || self.parse(part, 0)))
                 .collect();
             handles
                 .into_iter()
@@ -180,29 +209,55 @@ impl Layout<'_> {
                 .collect()
         });
         let mut joined = Batch::default();
-        for part in parts {
-            joined.values.extend(part.values);
-            joined.stamps.extend(part.stamps);
-            joined.lines.extend(part.lines);
-            if part.error.is_some() {
-                joined.error = part.error;
+        let mut base = first_line;
+        for mut part in batches {
+            joined.values.append(&mut part.values);
+            joined.stamps.append(&mut part.stamps);
+            joined.lines.extend(part.lines.iter().map(|l| l + base));
+            joined.line_count += part.line_count;
+            if let Some(error) = part.error {
+                joined.error = Some(shift_line(error, base));
                 break;
             }
+            base += part.line_count;
         }
         joined
     }
 }
 
+/// `error` with its line number moved by `base` lines.
+fn shift_line(error: IoError, base: u64) -> IoError {
+    match error {
+        IoError::MissingField {
+            line,
+            fields,
+            column,
+        } => IoError::MissingField {
+            line: line + base,
+            fields,
+            column,
+        },
+        IoError::NotANumber { line, column, text } => IoError::NotANumber {
+            line: line + base,
+            column,
+            text,
+        },
+        other => other,
+    }
+}
+
 /// A text reader positioned after the header, with resolved columns.
 pub(crate) struct TextReader {
-    lines: std::io::Lines<BufReader<Box<dyn Read>>>,
+    reader: BufReader<Box<dyn Read>>,
+    /// The start of a line the last block cut off (its first line when nothing was read yet).
+    carry: Vec<u8>,
     delimiter: Delimiter,
     columns: Vec<usize>,
     names: Vec<String>,
     units: Vec<Option<String>>,
     time: Option<TimeColumn>,
+    /// Lines read before `carry`.
     line: u64,
-    pending_first: Option<(u64, String)>,
     path: String,
     batch: Batch,
     /// No data line is left to read (the batch may still hold rows).
@@ -245,26 +300,30 @@ struct Start {
     comment: Option<String>,
 }
 
-fn start<I>(lines: &mut I, path: &str) -> Result<Start, IoError>
-where
-    I: Iterator<Item = std::io::Result<String>>,
-{
+fn start(reader: &mut impl BufRead, path: &str) -> Result<Start, IoError> {
     let mut line_number = 0u64;
     let mut comment = None;
     loop {
-        match lines.next() {
-            None => {
+        let mut text = String::new();
+        match reader.read_line(&mut text) {
+            Ok(0) => {
                 return Err(IoError::NoSamples {
                     name: path.to_string(),
                 });
             }
-            Some(Err(cause)) => {
+            Err(cause) => {
                 return Err(IoError::Read {
                     path: path.to_string(),
                     cause,
                 });
             }
-            Some(Ok(text)) => {
+            Ok(_) => {
+                if text.ends_with('\n') {
+                    text.pop();
+                    if text.ends_with('\r') {
+                        text.pop();
+                    }
+                }
                 line_number += 1;
                 let trimmed = text.trim();
                 if trimmed.starts_with('#') {
@@ -283,12 +342,12 @@ where
 
 impl TextReader {
     pub(crate) fn open(reader: Box<dyn Read>, path: &str, args: &Options) -> Result<Self, IoError> {
-        let mut lines = BufReader::with_capacity(1 << 20, reader).lines();
+        let mut reader = BufReader::with_capacity(1 << 20, reader);
         let Start {
             line_number,
             first,
             comment,
-        } = start(&mut lines, path)?;
+        } = start(&mut reader, path)?;
         let delimiter = detect_delimiter(&first);
         let fields: Vec<String> = split(&first, delimiter)
             .into_iter()
@@ -372,15 +431,20 @@ impl TextReader {
             }
             None => None,
         };
+        let (carry, line) = if is_header {
+            (Vec::new(), line_number)
+        } else {
+            (format!("{first}\n").into_bytes(), line_number - 1)
+        };
         Ok(Self {
-            lines,
+            reader,
+            carry,
             delimiter,
             columns,
             names,
             units,
             time,
-            line: line_number,
-            pending_first: (!is_header).then_some((line_number, first)),
+            line,
             path: path.to_string(),
             batch: Batch::default(),
             exhausted: false,
@@ -396,49 +460,36 @@ impl TextReader {
         &self.units
     }
 
-    /// The next data line, or `None` at the end.
-    fn next_line(&mut self) -> Result<Option<(u64, String)>, IoError> {
-        if let Some(first) = self.pending_first.take() {
-            return Ok(Some(first));
-        }
-        loop {
-            match self.lines.next() {
-                None => return Ok(None),
-                Some(Err(cause)) => {
-                    return Err(IoError::Read {
-                        path: self.path.clone(),
-                        cause,
-                    });
-                }
-                Some(Ok(text)) => {
-                    self.line += 1;
-                    let trimmed = text.trim();
-                    if !trimmed.is_empty() && !trimmed.starts_with('#') {
-                        return Ok(Some((self.line, text)));
-                    }
-                }
-            }
-        }
-    }
-
-    /// Reads and parses the next batch of data lines (an empty batch at the end).
+    /// Reads the next block (whole lines) and parses it (an empty batch at the end).
     fn refill(&mut self) -> Result<(), IoError> {
-        let mut lines = Vec::with_capacity(BATCH_LINES);
-        while lines.len() < BATCH_LINES {
-            match self.next_line()? {
-                Some(line) => lines.push(line),
-                None => {
-                    self.exhausted = true;
-                    break;
-                }
+        let mut block = std::mem::take(&mut self.carry);
+        // Until the block ends a line: one line longer than a block reads on.
+        loop {
+            let want = BLOCK_BYTES.saturating_sub(block.len()).max(1 << 16) as u64;
+            let read = (&mut self.reader)
+                .take(want)
+                .read_to_end(&mut block)
+                .map_err(|cause| IoError::Read {
+                    path: self.path.clone(),
+                    cause,
+                })?;
+            if (read as u64) < want {
+                self.exhausted = true;
+                break;
+            }
+            if let Some(end) = block.iter().rposition(|&b| b == b'\n') {
+                self.carry = block.split_off(end + 1);
+                break;
             }
         }
         let layout = Layout {
             delimiter: self.delimiter,
             columns: &self.columns,
             time: self.time.as_ref().map(|t| (t.column, t.per_second)),
+            path: &self.path,
         };
-        self.batch = layout.parse_parallel(&lines);
+        self.batch = layout.parse_parallel(&block, self.line + 1);
+        self.line += self.batch.line_count;
         Ok(())
     }
 

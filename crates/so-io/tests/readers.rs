@@ -298,17 +298,24 @@ fn euroc_csv_gives_the_six_channels_their_units_and_the_rate_from_nanoseconds() 
 
 #[test]
 fn long_text_files_parse_in_batches_as_line_by_line() {
-    // Three batches of 65536 lines parsed on all cores: values, names and the time-derived
-    // rate as written, with comments and blank lines inside; a bad field past the first batch
-    // is the error of its own line, in whichever thread's part it lies.
-    let rows = 150_000usize;
+    // 21 MB: two blocks of 16 MB, each parsed on all cores, a line cut at the block's end;
+    // values, names and the time-derived rate as written, with comments, blank lines and
+    // CRLF ends inside; a bad field in either block is the error of its own line, in
+    // whichever thread's part it lies.
+    let rows = 450_000usize;
     let value = |i: usize, c: usize| ((i * 7 + c) as f64 * 0.37).sin() / 7.0;
     let mut text = String::from("t,a,b\n");
     for i in 0..rows {
         if i % 40_000 == 5 {
             text.push_str("# a comment\n\n");
         }
-        text.push_str(&format!("{},{:?},{:?}\n", i as f64 * 0.01, value(i, 0), value(i, 1)));
+        let end = if i % 3 == 0 { "\r\n" } else { "\n" };
+        text.push_str(&format!(
+            "{},{:?},{:?}{end}",
+            i as f64 * 0.01,
+            value(i, 0),
+            value(i, 1)
+        ));
     }
     let options = Options {
         all_columns: true,
@@ -323,7 +330,8 @@ fn long_text_files_parse_in_batches_as_line_by_line() {
         assert!((0..rows).all(|i| channel.values[i].to_bits() == value(i, c).to_bits()));
     }
     assert!((loaded.fs - 100.0).abs() < 1e-6, "fs {}", loaded.fs);
-    for bad_row in [70_000usize, 140_000] {
+    assert!(text.len() > 1 << 24, "{} bytes", text.len());
+    for bad_row in [70_000usize, 300_000, 449_000] {
         let broken = text.replacen(&format!("{:?},", value(bad_row, 0)), "x,", 1);
         let line = broken
             .lines()
