@@ -330,7 +330,7 @@ fn wv_and_jacobian_together_equal_them_apart() {
 fn dyadic_ar1_and_gm_equal_the_per_level_closed_forms() {
     // Repeated squaring forms the same double-double products as φ^m per level: equal bits.
     for (phi, sigma2) in [(0.3, 1.0), (0.999, 1e-4), (1.0 - 1e-9, 2.0), (-0.7, 0.5)] {
-        closed::ar1_dyadic(phi, sigma2, 30, |l, av, d_phi, d_s2| {
+        closed::ar1_dyadic::<true>(phi, sigma2, 30, |l, av, d_phi, d_s2| {
             let (expected, d) = closed::ar1(phi, sigma2, (1u64 << l) as f64);
             assert_eq!(
                 (av, d_phi, d_s2),
@@ -340,7 +340,7 @@ fn dyadic_ar1_and_gm_equal_the_per_level_closed_forms() {
         });
     }
     for (beta, sigma2, dt) in [(0.3, 2.0, 0.01), (1e-7, 1e3, 1.0), (50.0, 1e-6, 0.005)] {
-        closed::gm_dyadic(beta, sigma2, dt, 30, |l, av, d_beta, d_s2| {
+        closed::gm_dyadic::<true>(beta, sigma2, dt, 30, |l, av, d_beta, d_s2| {
             let (expected, d) = closed::gm(beta, sigma2, dt, (1u64 << l) as f64);
             assert_eq!(
                 (av, d_beta, d_s2),

@@ -66,9 +66,14 @@ pub(super) fn ar_wv(phi: &[f64], sigma2: f64, levels: usize) -> Option<Vec<f64>>
         .filter(|zi| zi.im == 0.0)
         .map(|zi| {
             let mut units = vec![0.0; levels];
-            super::closed::ar1_dyadic(zi.re, 1.0 - zi.re * zi.re, levels, |l, av, _, _| {
-                units[l] = av;
-            });
+            super::closed::ar1_dyadic::<false>(
+                zi.re,
+                1.0 - zi.re * zi.re,
+                levels,
+                |l, av, _, _| {
+                    units[l] = av;
+                },
+            );
             units
         })
         .collect();

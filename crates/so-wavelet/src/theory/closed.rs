@@ -57,32 +57,33 @@ pub fn ar1(phi: f64, sigma2: f64, m: f64) -> (f64, Vec<f64>) {
 /// double-double: their (1 − φ)³ cancellation then costs nothing for ε ≳ 1e−8.
 fn ar1_eps(eps: Dd, sigma2: f64, m: f64) -> (f64, Vec<f64>) {
     let phi = Dd::from(1.0) - eps;
-    let (av, d_phi, d_sigma2) = ar1_eps_at(eps, phi.powu(m as u64), sigma2, m);
+    let (av, d_phi, d_sigma2) = ar1_eps_at::<true>(eps, phi.powu(m as u64), sigma2, m);
     (av, vec![d_phi, d_sigma2])
 }
 
-/// [`ar1_eps`] given φ^m: (AV, ∂/∂φ, ∂/∂σ²).
+/// [`ar1_eps`] given φ^m: (AV, ∂/∂φ, ∂/∂σ²); with `DERIVATIVE` false the derivatives are 0
+/// and not computed (the AV has the same bits either way).
 ///
 /// The double-double products need a fused multiply-add; without the CPU feature enabled at
 /// compile time each one is a call into libm, so on x86-64 CPUs with FMA the same code runs
 /// compiled for it ([`ar1_eps_at_fma`]): an FMA is exact either way, so both give the same bits.
-fn ar1_eps_at(eps: Dd, pm: Dd, sigma2: f64, m: f64) -> (f64, f64, f64) {
+fn ar1_eps_at<const DERIVATIVE: bool>(eps: Dd, pm: Dd, sigma2: f64, m: f64) -> (f64, f64, f64) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("fma") {
         // SAFETY: the CPU supports FMA, checked on the line above.
-        return unsafe { ar1_eps_at_fma(eps, pm, sigma2, m) };
+        return unsafe { ar1_eps_at_fma::<DERIVATIVE>(eps, pm, sigma2, m) };
     }
-    ar1_eps_kernel(eps, pm, sigma2, m)
+    ar1_eps_kernel::<DERIVATIVE>(eps, pm, sigma2, m)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "fma")]
-fn ar1_eps_at_fma(eps: Dd, pm: Dd, sigma2: f64, m: f64) -> (f64, f64, f64) {
-    ar1_eps_kernel(eps, pm, sigma2, m)
+fn ar1_eps_at_fma<const DERIVATIVE: bool>(eps: Dd, pm: Dd, sigma2: f64, m: f64) -> (f64, f64, f64) {
+    ar1_eps_kernel::<DERIVATIVE>(eps, pm, sigma2, m)
 }
 
 #[inline(always)]
-fn ar1_eps_kernel(eps: Dd, pm: Dd, sigma2: f64, m: f64) -> (f64, f64, f64) {
+fn ar1_eps_kernel<const DERIVATIVE: bool>(eps: Dd, pm: Dd, sigma2: f64, m: f64) -> (f64, f64, f64) {
     let one = Dd::from(1.0);
     let phi = one - eps;
     let md = Dd::from(m);
@@ -90,15 +91,19 @@ fn ar1_eps_kernel(eps: Dd, pm: Dd, sigma2: f64, m: f64) -> (f64, f64, f64) {
     let three = Dd::from(3.0);
     let four = Dd::from(4.0);
     let num = md - three * phi - md * phi2 + four * pm * phi - pm2 * phi;
-    let dnum = -three - Dd::from(2.0) * md * phi + four * (md + one) * pm
-        - (Dd::from(2.0) * md + one) * pm2;
+    let m2_eps2 = md * md * (eps * eps);
     let one_minus_phi2 = eps * (Dd::from(2.0) - eps);
-    let den = md * md * eps * eps * one_minus_phi2;
-    // d/dφ of (1−φ)²(1−φ²) = −2(1−φ)(1 + φ − 2φ²) = −2ε²(3 − 2ε), free of cancellation.
-    let dden = -(Dd::from(2.0) * md * md * eps * eps * (three - Dd::from(2.0) * eps));
-    // One division: d(num/den) = (dnum − (num/den)·dden)/den.
+    let den = m2_eps2 * one_minus_phi2;
     let inverse = one / den;
     let unit = num * inverse;
+    if !DERIVATIVE {
+        return (sigma2 * unit.to_f64(), 0.0, 0.0);
+    }
+    let dnum = -three - Dd::from(2.0) * md * phi + four * (md + one) * pm
+        - (Dd::from(2.0) * md + one) * pm2;
+    // d/dφ of (1−φ)²(1−φ²) = −2(1−φ)(1 + φ − 2φ²) = −2ε²(3 − 2ε), free of cancellation.
+    let dden = -(Dd::from(2.0) * m2_eps2 * (three - Dd::from(2.0) * eps));
+    // One division: d(num/den) = (dnum − (num/den)·dden)/den.
     let dunit = (dnum - unit * dden) * inverse;
     (
         sigma2 * unit.to_f64(),
@@ -109,24 +114,35 @@ fn ar1_eps_kernel(eps: Dd, pm: Dd, sigma2: f64, m: f64) -> (f64, f64, f64) {
 
 /// AR1 through ε at the dyadic m = 2^l, l = 0..`levels`: `f(l, AV, ∂/∂φ, ∂/∂σ²)`, the same
 /// values as [`ar1_eps`] level by level (φ^(2^l) by repeated squaring is the product `powu`
-/// forms) without its log m multiplications per level.
-fn ar1_eps_dyadic(eps: Dd, sigma2: f64, levels: usize, mut f: impl FnMut(usize, f64, f64, f64)) {
+/// forms) without its log m multiplications per level; derivatives 0 unless `DERIVATIVE`.
+fn ar1_eps_dyadic<const DERIVATIVE: bool>(
+    eps: Dd,
+    sigma2: f64,
+    levels: usize,
+    mut f: impl FnMut(usize, f64, f64, f64),
+) {
     let mut pm = Dd::from(1.0) - eps;
     for l in 0..levels {
-        let (av, d_phi, d_sigma2) = ar1_eps_at(eps, pm, sigma2, (1u64 << l) as f64);
+        let (av, d_phi, d_sigma2) = ar1_eps_at::<DERIVATIVE>(eps, pm, sigma2, (1u64 << l) as f64);
         f(l, av, d_phi, d_sigma2);
         pm = pm * pm;
     }
 }
 
-/// AR1(φ, σ²) at m = 2^l, l = 0..`levels`: `f(l, AV, ∂/∂φ, ∂/∂σ²)` (as [`ar1`] per level).
-pub fn ar1_dyadic(phi: f64, sigma2: f64, levels: usize, f: impl FnMut(usize, f64, f64, f64)) {
-    ar1_eps_dyadic(Dd::from(1.0) - Dd::from(phi), sigma2, levels, f);
+/// AR1(φ, σ²) at m = 2^l, l = 0..`levels`: `f(l, AV, ∂/∂φ, ∂/∂σ²)` (as [`ar1`] per level);
+/// with `DERIVATIVE` false only the AV (the derivatives passed as 0).
+pub fn ar1_dyadic<const DERIVATIVE: bool>(
+    phi: f64,
+    sigma2: f64,
+    levels: usize,
+    f: impl FnMut(usize, f64, f64, f64),
+) {
+    ar1_eps_dyadic::<DERIVATIVE>(Dd::from(1.0) - Dd::from(phi), sigma2, levels, f);
 }
 
 /// GM(β, σ²) at Δt and m = 2^l, l = 0..`levels`: `f(l, AV, ∂/∂β, ∂/∂σ²)` (as [`gm`] per
-/// level).
-pub fn gm_dyadic(
+/// level); with `DERIVATIVE` false only the AV.
+pub fn gm_dyadic<const DERIVATIVE: bool>(
     beta: f64,
     sigma2: f64,
     dt: f64,
@@ -134,12 +150,12 @@ pub fn gm_dyadic(
     mut f: impl FnMut(usize, f64, f64, f64),
 ) {
     let map = GmToAr1::new(beta, sigma2, dt);
-    ar1_eps_dyadic(
+    ar1_eps_dyadic::<DERIVATIVE>(
         Dd::from(map.eps),
         map.innovation,
         levels,
-        |l, av, d_phi, d_s2| {
-            let (d_beta, d_sigma2) = map.chain(d_phi, d_s2);
+        |l, av, dp, ds| {
+            let (d_beta, d_sigma2) = map.chain(dp, ds);
             f(l, av, d_beta, d_sigma2);
         },
     );
@@ -241,16 +257,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_fma_build_of_the_ar1_form_gives_the_portable_bits() {
+    fn the_fma_build_and_the_value_only_ar1_form_give_the_same_bits() {
         for eps in [0.7, 1e-3, 1e-9] {
             let eps = Dd::from(eps);
             let phi = Dd::from(1.0) - eps;
             for m in [1u64, 8, 1 << 20] {
                 let pm = phi.powu(m);
-                assert_eq!(
-                    ar1_eps_at(eps, pm, 2.0, m as f64),
-                    ar1_eps_kernel(eps, pm, 2.0, m as f64)
-                );
+                let full = ar1_eps_at::<true>(eps, pm, 2.0, m as f64);
+                assert_eq!(full, ar1_eps_kernel::<true>(eps, pm, 2.0, m as f64));
+                let value = ar1_eps_at::<false>(eps, pm, 2.0, m as f64);
+                assert_eq!(value, (full.0, 0.0, 0.0));
             }
         }
     }

@@ -147,10 +147,18 @@ pub fn wv_theoretical(process: &Process, levels: usize, dt: f64) -> Result<Vec<f
             None => wv_generic(process, levels, dt),
         },
         Process::Arma(_) => wv_generic(process, levels, dt),
-        Process::Ar1(_) | Process::GaussMarkov(_) => {
+        Process::Ar1(p) => {
             let mut nu = vec![0.0; levels];
-            let mut jacobian = vec![vec![0.0; levels]; 2];
-            closed_wv_and_jacobian(process, dt, &mut nu, &mut jacobian);
+            closed::ar1_dyadic::<false>(p.phi(), p.sigma2(), levels, |l, av, _, _| {
+                nu[l] = 0.5 * av;
+            });
+            Ok(nu)
+        }
+        Process::GaussMarkov(p) => {
+            let mut nu = vec![0.0; levels];
+            closed::gm_dyadic::<false>(p.beta(), p.sigma2(), dt, levels, |l, av, _, _| {
+                nu[l] = 0.5 * av;
+            });
             Ok(nu)
         }
         _ => (0..levels)
@@ -222,9 +230,11 @@ fn closed_wv_and_jacobian(process: &Process, dt: f64, nu: &mut [f64], jacobian: 
         jacobian[1][l] = 0.5 * d1;
     };
     match process {
-        Process::Ar1(p) => return closed::ar1_dyadic(p.phi(), p.sigma2(), levels, &mut store),
+        Process::Ar1(p) => {
+            return closed::ar1_dyadic::<true>(p.phi(), p.sigma2(), levels, &mut store);
+        }
         Process::GaussMarkov(p) => {
-            return closed::gm_dyadic(p.beta(), p.sigma2(), dt, levels, &mut store);
+            return closed::gm_dyadic::<true>(p.beta(), p.sigma2(), dt, levels, &mut store);
         }
         _ => {}
     }
