@@ -45,6 +45,7 @@ pub mod kalibr;
 mod lm;
 pub mod model_covariance;
 pub mod moments;
+mod node_rule;
 pub mod objective;
 pub mod param;
 pub mod robust_covariance;

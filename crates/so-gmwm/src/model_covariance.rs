@@ -37,6 +37,10 @@ use nalgebra::DMatrix;
 use so_core::{Model, Process};
 
 use crate::error::{GmwmError, Result};
+use crate::node_rule::{NodeRule, piece_log2, sum_in_pieces};
+
+/// Nodes of a polynomial stretch's rule (exact for degree ≤ 7).
+const NODES: usize = 8;
 
 /// |γ(k)| below this fraction of γ(0) ends an AR/GM component's support (γ² below 1e−18).
 const DECAY: f64 = 1e-9;
@@ -47,32 +51,14 @@ const DECAY: f64 = 1e-9;
 const WINDOW: i64 = 64;
 
 /// A single exponential (AR1 with φ > 0, GM) reaching further than this many lags is slow: near
-/// the critical lags it is summed in pieces of the rule [`PIECE_NODES`] instead of lag by lag.
+/// the critical lags it is summed in pieces ([`crate::node_rule::sum_in_pieces`]) instead of lag
+/// by lag.
 const SLOW_REACH: usize = 1024;
 
-/// λ·h of a piece of half-length h for a slow exponential of decay rate λ = −ln φ. On a piece
-/// without a kink the summand is c·(p + E)², p of degree ≤ 3 (WN, QN, RW, the linear parts), c
-/// linear, E a sum of exponentials of rate ≤ λ: the 32-node rule sums c·p² (degree 7) exactly,
-/// c·p·E to the degree-27 approximation error of e^{λhs} on [−1, 1], about
-/// 2·(λh/2)²⁸/28! ≈ 2e−21, and c·E² (rate 2λ, degree 30) to 2·(λh)³¹/31! ≈ 1e−15, relative.
-const PIECE_SPAN: f64 = 4.0;
-
-/// Nodes of a slow exponential's piece rule (exact for degree ≤ 31).
-const PIECE_NODES: usize = 32;
-
-/// Shortest piece (a power of two) summed by the piece rule; shorter ones lag by lag.
-const MIN_PIECE_LOG2: u32 = 7;
-
-/// Nodes of a polynomial stretch's rule (exact for degree ≤ 7).
-const NODES: usize = 8;
-
-/// Reusable buffers of [`ModelCovariance::covariance_into`]: the variogram table and the piece
-/// rules (one per power-of-two length).
+/// Reusable buffers of [`ModelCovariance::covariance_into`] (the variogram table).
 #[derive(Debug, Clone, Default)]
 pub struct ModelCovariance {
     variogram: Vec<f64>,
-    /// `pieces[i]` sums 2^(i + [`MIN_PIECE_LOG2`]) consecutive lags.
-    pieces: Vec<Option<NodeRule<PIECE_NODES>>>,
 }
 
 /// A region around every critical lag and how it is summed.
@@ -134,7 +120,6 @@ impl ModelCovariance {
             });
         }
         let terms = self.fill_variogram(model, n, dt)?;
-        self.prepare_pieces(&terms);
         for a in 0..levels {
             for b in a..levels {
                 let value = self.pair(n, a + 1, b + 1, &terms);
@@ -257,19 +242,6 @@ impl ModelCovariance {
         Ok(terms)
     }
 
-    /// The piece rules the zones of `terms` use (computed once per length and kept).
-    fn prepare_pieces(&mut self, terms: &Terms) {
-        let longest = terms.zones.iter().filter_map(|z| z.piece_log2).max();
-        let Some(longest) = longest else {
-            return;
-        };
-        let count = (longest - MIN_PIECE_LOG2 + 1) as usize;
-        for i in self.pieces.len()..count {
-            self.pieces
-                .push(NodeRule::new(1i64 << (i as u32 + MIN_PIECE_LOG2)));
-        }
-    }
-
     /// Cov(ν̂²_j, ν̂²_k), j ≤ k (1-based levels).
     ///
     /// Away from the critical lags (a variogram argument τ + b·m_k − a·m_j crossing 0, or a kink
@@ -277,14 +249,14 @@ impl ModelCovariance {
     /// (WN linear, QN constant, RW cubic, AR/GM linear up to φ^n below 1e−9), so c·γ² is a
     /// polynomial of degree ≤ 7 and its sum over such a stretch is exact from 8 nodes. Around
     /// the ≤ 11 critical lags the tabulated components' reach is summed lag by lag and a slow
-    /// exponential's reach in pieces short against its decay length ([`PIECE_SPAN`]): O(reach)
+    /// exponential's reach in pieces short against its decay length ([`piece_log2`]): O(reach)
     /// per pair for the first, O(1) for the second, never O(N).
     fn pair(&self, n: usize, j: usize, k: usize, terms: &Terms) -> f64 {
         let (sums, low, high, critical) = lag_sums(&self.variogram, n, j, k, terms.reach as i64);
         let (mut squares, mut linear) = (0.0, 0.0);
         for (a, b, zone) in zoned_stretches(low, high, &critical, &terms.zones) {
             let (s2, s1) = match zone.map(|z| (z, terms.zones[z].piece_log2)) {
-                Some((_, Some(log2))) => self.pieces_sum(&sums, a, b, log2),
+                Some((_, Some(log2))) => sum_in_pieces(a, b, log2, |tau| sums.at(tau)),
                 Some((_, None)) => sums.direct(a, b),
                 None => sums.polynomial(a, b),
             };
@@ -292,34 +264,6 @@ impl ModelCovariance {
             linear += s1;
         }
         finish_pair(n, j, k, terms, squares, linear)
-    }
-
-    /// Σ over [a, b] in pieces of 2^`log2` lags, the rest in halving powers of two down to
-    /// 2^[`MIN_PIECE_LOG2`], the last < 2^[`MIN_PIECE_LOG2`] lags one by one.
-    fn pieces_sum(&self, sums: &LagSums<'_>, a: i64, b: i64, log2: u32) -> (f64, f64) {
-        let (mut s2, mut s1) = (0.0, 0.0);
-        let mut start = a;
-        let mut size = log2;
-        while size >= MIN_PIECE_LOG2 {
-            let len = 1i64 << size;
-            if b - start + 1 < len {
-                size -= 1;
-                continue;
-            }
-            let (x, y) = match &self.pieces[(size - MIN_PIECE_LOG2) as usize] {
-                Some(rule) => rule.sum(sums, start),
-                None => sums.direct(start, start + len - 1),
-            };
-            s2 += x;
-            s1 += y;
-            start += len;
-        }
-        if start <= b {
-            let (x, y) = sums.direct(start, b);
-            s2 += x;
-            s1 += y;
-        }
-        (s2, s1)
     }
 }
 
@@ -384,9 +328,8 @@ impl Autocovariance {
 }
 
 /// The zones around the critical lags: lag by lag within `tabulated_reach` (+ [`WINDOW`]), then
-/// for each slow exponential (rate, reach), fastest first, pieces of length
-/// 2^⌊log2(2·[`PIECE_SPAN`]/rate)⌋ out to its reach (+ WINDOW) where that reach is beyond the
-/// zones inside.
+/// for each slow exponential (rate, reach), fastest first, pieces of [`piece_log2`] out to its
+/// reach (+ WINDOW) where that reach is beyond the zones inside.
 fn zones(tabulated_reach: usize, slow: &mut [(f64, usize)]) -> Vec<Zone> {
     let half = if tabulated_reach > 0 {
         tabulated_reach as i64 + WINDOW
@@ -403,15 +346,9 @@ fn zones(tabulated_reach: usize, slow: &mut [(f64, usize)]) -> Vec<Zone> {
         if half <= zones.last().map_or(0, |z| z.half) {
             continue;
         }
-        let piece = 2.0 * PIECE_SPAN / rate;
-        let log2 = if piece >= 2f64.powi(62) {
-            62
-        } else {
-            (piece as u64).max(1).ilog2()
-        };
         zones.push(Zone {
             half,
-            piece_log2: (log2 >= MIN_PIECE_LOG2).then_some(log2),
+            piece_log2: piece_log2(rate),
         });
     }
     zones
@@ -529,117 +466,10 @@ impl LagSums<'_> {
             return self.direct(low, high);
         }
         match NodeRule::<NODES>::new(len) {
-            Some(rule) => rule.sum(self, low),
+            Some(rule) => rule.sum(low, |tau| self.at(tau)),
             None => self.direct(low, high),
         }
     }
-}
-
-/// The exact discrete sum Σ_{t=0}^{len−1} f(t) of a polynomial f of degree < K from K integer
-/// nodes near the Chebyshev points: the weights solve Σ_i w_i·T_k(s_i) = Σ_t T_k(s_t),
-/// k < K, s = (t − h)/h, h = (len − 1)/2 (well conditioned in the Chebyshev basis, unlike the
-/// monomials at K = 32), whose right-hand sides are exact from the Euler–Maclaurin formula,
-/// which terminates for a polynomial:
-///
-/// ```text
-/// Σ_t T_k(s_t) = h·∫T_k + 1 + Σ_{p≥1} B_2p/(2p)!·h^(1−2p)·2·T_k^(2p−1)(1)   (k even; 0 for k odd)
-/// ∫_{−1}^{1} T_k = 2/(1 − k²),   T_k^(r)(1) = Π_{i<r} (k² − i²)/(2i + 1)
-/// ```
-#[derive(Debug, Clone)]
-struct NodeRule<const K: usize> {
-    offsets: [i64; K],
-    weights: [f64; K],
-}
-
-/// B_2p/(2p)!, p = 1..=15 (the Euler–Maclaurin coefficients up to degree 31).
-const EULER_MACLAURIN: [f64; 15] = [
-    1.0 / 12.0,
-    -1.0 / 720.0,
-    1.0 / 30_240.0,
-    -1.0 / 1_209_600.0,
-    1.0 / 47_900_160.0,
-    -691.0 / 1_307_674_368_000.0,
-    1.0 / 74_724_249_600.0,
-    -3617.0 / 10_670_622_842_880_000.0,
-    43_867.0 / 5_109_094_217_170_944_000.0,
-    -174_611.0 / 802_857_662_698_291_200_000.0,
-    77_683.0 / 14_101_100_039_391_805_440_000.0,
-    -236_364_091.0 / 1_693_824_136_731_743_669_452_800_000.0,
-    657_931.0 / 186_134_520_519_971_831_808_000_000.0,
-    -3_392_780_147.0 / 37_893_265_687_455_865_519_472_640_000_000.0,
-    1_723_168_255_201.0 / 759_790_291_646_040_068_357_842_010_112_000_000.0,
-];
-
-impl<const K: usize> NodeRule<K> {
-    /// The rule for `len` lags; `None` if its nodes coincide or the system is singular.
-    fn new(len: i64) -> Option<Self> {
-        let h = 0.5 * (len - 1) as f64;
-        let mut offsets = [0i64; K];
-        let mut s = [0.0; K];
-        for (i, (o, si)) in offsets.iter_mut().zip(s.iter_mut()).enumerate() {
-            let x = -((2 * i + 1) as f64 * std::f64::consts::PI / (2 * K) as f64).cos();
-            *o = (h * (1.0 + x)).round() as i64;
-            *si = (*o as f64 - h) / h;
-        }
-        if offsets.windows(2).any(|w| w[0] == w[1]) {
-            return None;
-        }
-        let moments: Vec<f64> = (0..K).map(|k| chebyshev_moment(k, h)).collect();
-        let basis = DMatrix::from_fn(K, K, |k, i| chebyshev(k, s[i]));
-        let w = basis.lu().solve(&nalgebra::DVector::from_vec(moments))?;
-        let mut weights = [0.0; K];
-        weights.copy_from_slice(w.as_slice());
-        weights
-            .iter()
-            .all(|w| w.is_finite())
-            .then_some(Self { offsets, weights })
-    }
-
-    /// Σ over the `len` lags from `start`, as (c·γ², c·γ).
-    fn sum(&self, sums: &LagSums<'_>, start: i64) -> (f64, f64) {
-        self.offsets
-            .iter()
-            .zip(&self.weights)
-            .fold((0.0, 0.0), |(s2, s1), (&o, w)| {
-                let (a, b) = sums.at(start + o);
-                (s2 + w * a, s1 + w * b)
-            })
-    }
-}
-
-/// T_k(x) by the three-term recurrence.
-fn chebyshev(k: usize, x: f64) -> f64 {
-    let (mut prev, mut cur) = (1.0, x);
-    if k == 0 {
-        return 1.0;
-    }
-    for _ in 1..k {
-        (prev, cur) = (cur, 2.0 * x * cur - prev);
-    }
-    cur
-}
-
-/// Σ_{t=0}^{2h} T_k((t − h)/h) by Euler–Maclaurin (see [`NodeRule`]).
-fn chebyshev_moment(k: usize, h: f64) -> f64 {
-    if k % 2 == 1 {
-        return 0.0;
-    }
-    let k2 = (k * k) as f64;
-    let mut sum = h * 2.0 / (1.0 - k2) + 1.0;
-    let mut derivative = 1.0;
-    let mut order = 0;
-    for (p, coefficient) in EULER_MACLAURIN.iter().enumerate() {
-        let r = 2 * p + 1;
-        if r > k {
-            break;
-        }
-        while order < r {
-            derivative *= (k2 - (order * order) as f64) / (2 * order + 1) as f64;
-            order += 1;
-        }
-        sum += coefficient * h.powi(1 - 2 * (p as i32 + 1)) * 2.0 * derivative;
-    }
-    sum
 }
 
 /// The summand of pair (j, k), its lag range and its critical lags.
@@ -879,36 +709,6 @@ mod tests {
                     "({j}, {k}): {got} vs brute force {expected}"
                 );
             }
-        }
-    }
-
-    #[test]
-    fn node_rules_sum_polynomials_exactly() {
-        // Degree 31 with the 32-node rule and degree 7 with the 8-node rule, on lengths from the
-        // shortest used to 2²⁰, against the sum over every integer.
-        fn check<const K: usize>(len: i64) {
-            let rule = NodeRule::<K>::new(len).unwrap();
-            let h = 0.5 * (len - 1) as f64;
-            for degree in [0, 1, K - 2, K - 1] {
-                let f = |t: i64| chebyshev(degree, (t as f64 - h) / h) + 0.5;
-                let direct: f64 = (0..len).map(f).sum();
-                let nodes: f64 = rule
-                    .offsets
-                    .iter()
-                    .zip(&rule.weights)
-                    .map(|(&o, w)| w * f(o))
-                    .sum();
-                assert!(
-                    (nodes - direct).abs() <= 1e-12 * len as f64,
-                    "K = {K}, len {len}, degree {degree}: {nodes} vs {direct}"
-                );
-            }
-        }
-        for len in [33, 40, 100, 1000, 65_537] {
-            check::<NODES>(len);
-        }
-        for log2 in [MIN_PIECE_LOG2, 8, 12, 20] {
-            check::<PIECE_NODES>(1 << log2);
         }
     }
 

@@ -50,6 +50,7 @@ use statrs::distribution::{ContinuousCDF, Normal};
 use crate::error::Result;
 use crate::fit::{FitWarning, GmwmFit, ParamEstimate};
 use crate::inference::normal_quantile;
+use crate::node_rule::{piece_log2, sum_in_pieces};
 
 /// The least-squares slope of a record (one series or combined replicates).
 #[derive(Debug, Clone, PartialEq)]
@@ -208,13 +209,31 @@ pub fn slope_variance(process: &Process, n: usize, dt: f64) -> Result<Option<f64
     Ok(Some(variance))
 }
 
+/// Records longer than 2^this with a geometric autocovariance of ratio in (0, 1) decaying over
+/// more than a few hundred lags ([`piece_log2`]) are summed in pieces.
+const PIECES_FROM_LOG2: u32 = 16;
+
 /// γ(0) and Σ_{h=1}^{N−1} γ(h)·S²R(h) of a stationary component; `None` when it has no
 /// autocovariance. Zero autocovariances (WN beyond lag 0, an AR/GM past underflow) add exactly
 /// +0 and are skipped: a geometric one (AR1, GM, ARMA11) is walked by so-core's own recurrence
-/// until it underflows, without an N-long vector, so a long record costs no allocation.
+/// until it underflows, or, slowly decaying over a long record, summed in pieces; neither
+/// needs an N-long vector.
 fn stationary_tail(process: &Process, n: usize, dt: f64) -> Result<Option<(f64, f64)>> {
     let weighted = |(h, g): (usize, f64)| g * scaled_weight_autocorrelation(n, h);
     if let Some(geometric) = process.geometric_autocovariance(dt)? {
+        let rate = -geometric.ratio.ln();
+        // A slowly decaying γ over a long record: γ(h)·S²R(h) is a cubic times e^{−λh}, summed
+        // exactly in pieces (O(N·λ) nodes instead of N terms).
+        let decaying = geometric.ratio > 0.0 && geometric.ratio < 1.0;
+        let pieced = (decaying && n > 1 << PIECES_FROM_LOG2).then(|| piece_log2(rate));
+        if let Some(log2) = pieced.flatten() {
+            let (g1, last) = (geometric.gamma1, n as i64 - 1);
+            let tail = sum_in_pieces(1, last, log2, |h| {
+                let gamma = g1 * (-rate * (h - 1) as f64).exp();
+                (weighted((h as usize, gamma)), 0.0)
+            });
+            return Ok(Some((geometric.gamma0, tail.0)));
+        }
         let tail = geometric
             .iter()
             .enumerate()

@@ -343,3 +343,28 @@ fn mean_slope_test_monte_carlo() {
         );
     }
 }
+
+#[test]
+fn long_records_with_slow_exponentials_are_summed_in_pieces_as_term_by_term() {
+    // N = 200 003 (above the pieces' threshold) and decay lengths of 10³–10⁴ lags: the pieced
+    // sum against Σ_h γ(h)·L(L² − 1 − 3h²)/12 over every lag (i128 weights), which loses no
+    // digit beyond the sum's own rounding (≈ 1e−16 per term).
+    let n = 200_003usize;
+    for spec in ["GM(1e-3,2)", "AR1(0.9999,1)", "ARMA11(0.999,0.3,2)"] {
+        let process = model(spec).components()[0].clone();
+        let gamma = process.autocovariances(n - 1, 1.0).unwrap();
+        let s = (n as f64) * ((n * n) as f64 - 1.0) / 12.0;
+        let tail: f64 = (1..n)
+            .map(|h| {
+                let (l, h2) = ((n - h) as i128, (h * h) as i128);
+                gamma[h] * (l * (l * l - 1 - 3 * h2)) as f64 / 12.0
+            })
+            .sum();
+        let direct = (gamma[0] * s + 2.0 * tail) / (s * s);
+        let fast = slope_variance(&process, n, 1.0).unwrap().unwrap();
+        assert!(
+            (fast - direct).abs() <= 1e-10 * direct,
+            "{spec}: {fast:e} vs {direct:e}"
+        );
+    }
+}
