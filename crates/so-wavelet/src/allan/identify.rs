@@ -386,6 +386,24 @@ fn avar_correlation(beta: i32, octaves: f64) -> f64 {
     c12 / (v1 * v2).sqrt()
 }
 
+/// [`avar_correlation`] at `steps`/32 octaves: it varies slowly with the τ ratio and depends
+/// on nothing else, so it is computed once per (β, 1/32 octave) for the process (every
+/// read-out of every channel asks for the same few dozen).
+fn memoised_avar_correlation(beta: i32, steps: i64) -> f64 {
+    use std::collections::HashMap;
+    use std::sync::{Mutex, OnceLock};
+    static MEMO: OnceLock<Mutex<HashMap<(i32, i64), f64>>> = OnceLock::new();
+    let memo = MEMO.get_or_init(|| Mutex::new(HashMap::new()));
+    if let Some(&r) = memo.lock().unwrap_or_else(|e| e.into_inner()).get(&(beta, steps)) {
+        return r;
+    }
+    let r = avar_correlation(beta, steps as f64 / 32.0);
+    memo.lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .insert((beta, steps), r);
+    r
+}
+
 /// Iteratively reweighted NNLS of `AVAR(τ) = Σ c_i·basis_i(τ)` with weights
 /// `1/Var(AVAR̂) = EDF/(2·AVAR(τ)²)` taken from the *fitted* curve (weights from the
 /// estimates themselves would favour the low ones and bias every coefficient down).
@@ -516,8 +534,6 @@ fn joint_fit(taus: &[f64], edf: &[f64], fit: Reweighted) -> JointFit {
             sh
         })
         .collect();
-    // The correlation varies slowly with the τ ratio: memoised per 1/32 octave.
-    let mut memo = std::collections::HashMap::new();
     let mut cov = [[0.0; 5]; 5];
     for j in 0..n {
         for k in j..n {
@@ -529,9 +545,7 @@ fn joint_fit(taus: &[f64], edf: &[f64], fit: Reweighted) -> JointFit {
                 let w = (sj * sk).sqrt();
                 if w > 0.0 {
                     let beta = psd_exponent(i);
-                    let r = *memo
-                        .entry((beta, steps))
-                        .or_insert_with(|| avar_correlation(beta, steps as f64 / 32.0));
+                    let r = memoised_avar_correlation(beta, steps);
                     num += w * r;
                     den += w;
                 }
