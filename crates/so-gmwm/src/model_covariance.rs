@@ -222,19 +222,19 @@ impl ModelCovariance {
                 }
                 stationary => {
                     let gamma = Autocovariance::of(stationary, n, dt)?;
-                    let support = gamma.support;
+                    let support = gamma.support();
                     terms.reach = terms.reach.max(support + 1);
                     match slow_exponential_rate(stationary, dt) {
                         Some(rate) if support + 1 > SLOW_REACH => {
                             slow.push((rate, support + 1));
                             if support >= n {
-                                gamma.add_shifted_variogram(v);
+                                gamma.add_variogram(v, true);
                                 continue;
                             }
                         }
                         _ => tabulated_reach = tabulated_reach.max(support + 1),
                     }
-                    gamma.add_variogram(v);
+                    gamma.add_variogram(v, false);
                 }
             }
         }
@@ -267,24 +267,38 @@ impl ModelCovariance {
     }
 }
 
-/// A stationary component's autocovariance up to where it matters: γ(0..=L) with every |γ(k)|,
-/// k > `support`, below [`DECAY`]·γ(0) and L ≥ 2·(support + 1 + [`WINDOW`]) (or the record),
-/// so that beyond L the variogram is linear to the rounding of its values (the tail there is
-/// below DECAY² of γ(0)). A geometric autocovariance is walked by so-core's own recurrence; the
-/// others are computed on doubling lengths.
-struct Autocovariance {
-    gamma: Vec<f64>,
-    support: usize,
+/// A stationary component's autocovariance where it matters, and its support (the last lag
+/// with |γ(k)| above [`DECAY`]·γ(0)). A geometric one (AR1, GM, ARMA11) is kept as its
+/// recurrence and walked lag by lag over the record, never stored; the others are computed on
+/// doubling lengths out to L ≥ 2·(support + 1 + [`WINDOW`]) (or the record), beyond which the
+/// variogram is linear to the rounding of its values (the tail there is below DECAY² of γ(0)).
+enum Autocovariance {
+    Geometric {
+        form: so_core::GeometricAutocovariance,
+        support: usize,
+    },
+    Table {
+        gamma: Vec<f64>,
+        support: usize,
+    },
 }
 
 impl Autocovariance {
     fn of(process: &Process, n: usize, dt: f64) -> Result<Self> {
+        if let Some(form) = process.geometric_autocovariance(dt)? {
+            // |γ(k)| decreases from k = 1: the support ends at the first lag at or below DECAY.
+            let floor = DECAY * form.gamma0.abs();
+            let support = form
+                .iter()
+                .take(n + 1)
+                .skip(1)
+                .position(|g| g.abs() <= floor)
+                .unwrap_or(n);
+            return Ok(Self::Geometric { form, support });
+        }
         let mut len = 1024usize.min(n);
         loop {
-            let gamma = match process.geometric_autocovariance(dt)? {
-                Some(g) => g.iter().take(len + 1).collect(),
-                None => process.autocovariances(len, dt)?,
-            };
+            let gamma = process.autocovariances(len, dt)?;
             let g0 = gamma[0].abs();
             let support = gamma
                 .iter()
@@ -292,38 +306,44 @@ impl Autocovariance {
                 .unwrap_or(0);
             let enough = 2 * (support + 1 + WINDOW as usize);
             if len >= n || len >= enough {
-                return Ok(Self { gamma, support });
+                return Ok(Self::Table { gamma, support });
             }
             len = enough.max(2 * len).min(n);
         }
     }
 
-    /// V(k) += Σ_{|i|<k}(k − |i|)·γ(i), k = 1..=n, as V(k) = V(k−1) + γ(0) + 2·Σ_{i=1}^{k−1} γ(i):
-    /// only additions of the (mostly positive) autocovariances, no cancellation for φ → 1.
-    fn add_variogram(&self, v: &mut [f64]) {
-        let gamma = &self.gamma;
-        let mut partial = gamma[0];
-        let mut total = 0.0;
-        for (k, o) in v.iter_mut().enumerate().skip(1) {
-            total += partial;
-            *o += total;
-            partial += 2.0 * gamma.get(k).copied().unwrap_or(0.0);
+    fn support(&self) -> usize {
+        match self {
+            Self::Geometric { support, .. } | Self::Table { support, .. } => *support,
         }
     }
 
-    /// V(k) − γ(0)·k² += 2γ(0)·Σ_{i=1}^{k−1}(k − i)(ρ(i) − 1), ρ = γ/γ(0) (see
+    /// V(k) += Σ_{|i|<k}(k − |i|)·γ(i), k = 1..=n, as V(k) = V(k−1) + γ(0) + 2·Σ_{i=1}^{k−1} γ(i):
+    /// only additions of the (mostly positive) autocovariances, no cancellation for φ → 1.
+    /// With `shifted`, V(k) − γ(0)·k² = 2γ(0)·Σ_{i=1}^{k−1}(k − i)(ρ(i) − 1), ρ = γ/γ(0) (see
     /// [`ModelCovariance::fill_variogram`]): increments of one sign.
-    fn add_shifted_variogram(&self, v: &mut [f64]) {
-        let gamma = &self.gamma;
-        let g0 = gamma[0];
-        let mut partial = 0.0;
-        let mut total = 0.0;
-        for (k, o) in v.iter_mut().enumerate().skip(1) {
-            total += partial;
-            *o += total;
-            let deficit = gamma.get(k).map_or(-g0, |g| g - g0);
-            partial += 2.0 * deficit;
+    fn add_variogram(&self, v: &mut [f64], shifted: bool) {
+        match self {
+            Self::Geometric { form, .. } => cumulate(v, form.iter(), shifted),
+            Self::Table { gamma, .. } => cumulate(
+                v,
+                gamma.iter().copied().chain(std::iter::repeat(0.0)),
+                shifted,
+            ),
         }
+    }
+}
+
+/// The two cumulative sums of [`Autocovariance::add_variogram`] over the lags γ(0), γ(1), ….
+fn cumulate(v: &mut [f64], mut lags: impl Iterator<Item = f64>, shifted: bool) {
+    let g0 = lags.next().unwrap_or(0.0);
+    let offset = if shifted { g0 } else { 0.0 };
+    let mut partial = g0 - offset;
+    let mut total = 0.0;
+    for (o, g) in v.iter_mut().skip(1).zip(lags) {
+        total += partial;
+        *o += total;
+        partial += 2.0 * (g - offset);
     }
 }
 

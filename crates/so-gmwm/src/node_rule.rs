@@ -35,8 +35,7 @@ pub(crate) fn piece_log2(rate: f64) -> Option<u32> {
 
 /// The piece rule of 2^`log2` integers, computed once per length for the process.
 fn piece_rule(log2: u32) -> Option<&'static NodeRule<PIECE_NODES>> {
-    static RULES: [OnceLock<Option<NodeRule<PIECE_NODES>>>; 63] =
-        [const { OnceLock::new() }; 63];
+    static RULES: [OnceLock<Option<NodeRule<PIECE_NODES>>>; 63] = [const { OnceLock::new() }; 63];
     RULES[log2 as usize]
         .get_or_init(|| NodeRule::new(1i64 << log2))
         .as_ref()

@@ -394,7 +394,11 @@ fn memoised_avar_correlation(beta: i32, steps: i64) -> f64 {
     use std::sync::{Mutex, OnceLock};
     static MEMO: OnceLock<Mutex<HashMap<(i32, i64), f64>>> = OnceLock::new();
     let memo = MEMO.get_or_init(|| Mutex::new(HashMap::new()));
-    if let Some(&r) = memo.lock().unwrap_or_else(|e| e.into_inner()).get(&(beta, steps)) {
+    if let Some(&r) = memo
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .get(&(beta, steps))
+    {
         return r;
     }
     let r = avar_correlation(beta, steps as f64 / 32.0);
