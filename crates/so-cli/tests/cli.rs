@@ -72,6 +72,62 @@ fn stats_of_a_file_equals_stats_through_stdin() {
 }
 
 #[test]
+fn a_large_raw_file_is_read_in_place_with_the_streamed_estimate() {
+    // 2^18 + 1000 samples (the in-place threshold of `so wv`): white noise plus a random walk
+    // on an offset of 1e3. Through stdin the same bytes go through the streaming
+    // accumulator; the two engines sum in different orders, so they agree to rounding (the
+    // engines' documented agreement, asserted at 1e-12 in so-wavelet), not bit for bit.
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut walk = 1e3;
+    let values: Vec<f64> = (0..(1 << 18) + 1000)
+        .map(|_| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            walk += 1e-2 * u;
+            walk + u
+        })
+        .collect();
+    let bytes = f64_bytes(&values);
+    let path = write("in_place.f64", &bytes);
+    let args = ["--json", "--fs", "10"];
+    let from_file = json(&so(&[&["wv", path.as_str()], &args[..]].concat()));
+    let from_stdin = json(&so_with_stdin(
+        &[&["wv", "-", "--format", "f64"], &args[..]].concat(),
+        Some(&bytes),
+    ));
+    for key in ["n", "fs", "alpha", "robust", "warnings"] {
+        assert_eq!(from_file[key], from_stdin[key], "{key}");
+    }
+    let (a, b) = (
+        from_file["scales"].as_array().unwrap(),
+        from_stdin["scales"].as_array().unwrap(),
+    );
+    assert_eq!(a.len(), 17);
+    assert_eq!(a.len(), b.len());
+    for (a, b) in a.iter().zip(b) {
+        for key in ["j", "m", "width", "tau", "coefficients"] {
+            assert_eq!(a[key], b[key], "{key}");
+        }
+        for key in ["wv", "ci_low", "ci_high"] {
+            let (x, y) = (a[key].as_f64().unwrap(), b[key].as_f64().unwrap());
+            assert!(
+                (x / y - 1.0).abs() < 1e-12,
+                "j {}: {key} {x} vs {y}",
+                a["j"]
+            );
+        }
+    }
+    // What the estimator refuses is reported as on the streamed path.
+    assert_bad_input(&so(&["wv", &path, "--levels", "19"]), "at most 18");
+    let mut spiked = values.clone();
+    spiked[200_000] = f64::NAN;
+    let spiked = write("in_place_nan.f64", &f64_bytes(&spiked));
+    assert_bad_input(&so(&["wv", &spiked]), "200000");
+}
+
+#[test]
 fn discretize_matches_the_closed_forms() {
     let out = json(&so(&[
         "discretize",

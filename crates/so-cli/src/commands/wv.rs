@@ -1,7 +1,11 @@
 //! `so wv`: the Haar MODWT wavelet variance with intervals (docs/theory.md §4.6–4.8).
 //!
 //! Classical WV with η3 intervals on a raw single-channel input is computed by the streaming
-//! estimator: memory ≈ 2^J values whatever N. On an input of unknown length (stdin) J is capped
+//! estimator: memory ≈ 2^J values whatever N. A plain raw f64 file of at least
+//! [`IN_PLACE_MIN`] samples is read in place instead (a memory map, no copy of the record)
+//! by the in-memory engine (`so_wavelet::wv::wavelet_variance_into`: two passes on two
+//! threads whatever J, ≈ 10 MB of buffers at 10⁸ samples); its ν̂² equal the streamed ones to
+//! rounding. On an input of unknown length (stdin) J is capped
 //! at [`STREAM_LEVELS`] unless `--levels` says otherwise (2^24 values = 128 MiB), with a warning
 //! when the default J of the record would have been larger. Robust, Gaussian-interval and text
 //! inputs are computed in memory.
@@ -14,7 +18,8 @@ use so_wavelet::theory::model_wv;
 use so_wavelet::wv::robust::R_OPTIMIZE_TOL;
 use so_wavelet::wv::{
     BiweightConstant, IntervalKind, LevelComparison, RobustConfig, RobustEstimator, WvAccumulator,
-    WvConfig, WvEstimate, compare_classical_robust, default_levels, wavelet_variance,
+    WvConfig, WvEstimate, compare_classical_robust, default_levels, max_levels, wavelet_variance,
+    wavelet_variance_into,
 };
 
 use crate::commands::channels::{self, ChannelReport};
@@ -23,6 +28,12 @@ use crate::output::{self, number};
 
 /// Largest J of the streaming estimator on an input of unknown length.
 pub const STREAM_LEVELS: usize = 24;
+
+/// Fewest samples of a raw f64 file that is read in place (see the module doc). Below it the
+/// streamed estimate takes milliseconds, and a small file keeps the bits of the same samples
+/// streamed from a bag or standard input (the two engines sum in different orders: ≈ 1e-15
+/// relative apart).
+pub const IN_PLACE_MIN: usize = 1 << 18;
 
 /// Interval kinds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -222,6 +233,9 @@ pub fn run(args: &WvArgs, json: bool) -> Result<()> {
     let streamable = input::is_raw_or_bag(&args.input)
         && !args.robust
         && matches!(args.interval, Interval::Eta3 | Interval::Reference);
+    if streamable && in_place(args, model.as_ref(), json)? {
+        return Ok(());
+    }
     if !streamable {
         return channels::run(&args.input, json, |series, fs| {
             let config = config(args, 1.0 / fs);
@@ -273,6 +287,31 @@ pub fn run(args: &WvArgs, json: bool) -> Result<()> {
     all_warnings.extend(warnings);
     let channel = report(&estimate, theory, all_warnings);
     emit(n, stream.fs, channel, json)
+}
+
+/// The classical estimate of a plain raw f64 file of at least [`IN_PLACE_MIN`] samples, read
+/// in place (module doc); false, with nothing printed, for any other input and for a record
+/// the estimator refuses (a NaN, J out of range), which the streamed path then reports as
+/// before.
+fn in_place(args: &WvArgs, model: Option<&Model>, json: bool) -> Result<bool> {
+    let Some((map, fs)) = input::map_f64(&args.input) else {
+        return Ok(false);
+    };
+    let x = map.samples();
+    let n = x.len();
+    let levels = args.levels.unwrap_or_else(|| default_levels(n));
+    if n < IN_PLACE_MIN || levels == 0 || levels > max_levels(n) {
+        return Ok(false);
+    }
+    let mut wv = vec![0.0; levels];
+    if wavelet_variance_into(&mut WvAccumulator::new(levels)?, x, &mut wv).is_err() {
+        return Ok(false);
+    }
+    let dt = 1.0 / fs;
+    let estimate = WvEstimate::from_classical(&wv, n, dt, args.alpha)?;
+    let theory = theory(model, levels, dt)?;
+    emit(n, fs, report(&estimate, theory, Vec::new()), json)?;
+    Ok(true)
 }
 
 fn emit(n: usize, fs: f64, channel: ChannelReport, json: bool) -> Result<()> {
