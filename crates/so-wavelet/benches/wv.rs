@@ -3,6 +3,11 @@
 //! ≤ 3×), the streaming accumulator fed in 64 Ki chunks, the robust estimate, the
 //! covariance matrix and the classical-against-robust contamination check.
 //!
+//! `wv_all_levels/mapped_*` read the same series from a file through a read-only memory map,
+//! mapped (with its pages populated) and unmapped in every iteration: the path of `so wv` on
+//! a raw f64 file (the page-cache pages are 4 KiB, unlike the anonymous heap's, which the
+//! strided pass notices), against one plain sum over the mapped file, the `so stats`-like pass.
+//!
 //! Default N = 1e7 keeps the run short; `WV_BENCH_N=100000000 cargo bench -p so-wavelet --bench wv`
 //! reproduces the 1e8 figure of the report.
 //!
@@ -64,6 +69,13 @@ fn all_levels_vs_sum(c: &mut Criterion) {
     group.bench_function(BenchmarkId::new(format!("wv_J{levels}"), n), |b| {
         b.iter(|| wavelet_variance_into(&mut acc, black_box(&x), &mut out).unwrap())
     });
+    let file = MappedSeries::write(&x);
+    group.bench_function(BenchmarkId::new("mapped_plain_sum", n), |b| {
+        b.iter(|| file.map().samples().iter().sum::<f64>())
+    });
+    group.bench_function(BenchmarkId::new(format!("mapped_wv_J{levels}"), n), |b| {
+        b.iter(|| wavelet_variance_into(&mut acc, file.map().samples(), &mut out).unwrap())
+    });
     group.bench_function(
         BenchmarkId::new(format!("wv_streaming_64k_J{levels}"), n),
         |b| {
@@ -78,20 +90,68 @@ fn all_levels_vs_sum(c: &mut Criterion) {
     group.finish();
 }
 
+/// A series written to a raw f64 file under the bench's scratch directory (removed on drop).
+struct MappedSeries {
+    path: std::path::PathBuf,
+}
+
+/// A populated read-only map of a [`MappedSeries`] file.
+struct Mapped(memmap2::Mmap);
+
+impl MappedSeries {
+    fn write(x: &[f64]) -> Self {
+        let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("wv_bench.f64");
+        let bytes: Vec<u8> = x.iter().flat_map(|v| v.to_ne_bytes()).collect();
+        std::fs::write(&path, bytes).expect("the bench's scratch file is writable");
+        MappedSeries { path }
+    }
+
+    fn map(&self) -> Mapped {
+        let file = std::fs::File::open(&self.path).expect("the scratch file exists");
+        // SAFETY: read-only and private; nothing else writes the bench's scratch file.
+        let map = unsafe { memmap2::MmapOptions::new().populate().map(&file) }
+            .expect("the scratch file maps");
+        assert_eq!(map.as_ptr().align_offset(8), 0, "maps start on a page");
+        Mapped(map)
+    }
+}
+
+impl Drop for MappedSeries {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+impl Mapped {
+    fn samples(&self) -> &[f64] {
+        // SAFETY: page-aligned, a whole number of f64 in this host's byte order (written
+        // above); every bit pattern is an f64; the map lives as long as the borrow.
+        unsafe { std::slice::from_raw_parts(self.0.as_ptr().cast::<f64>(), self.0.len() / 8) }
+    }
+}
+
 /// Cost by J (in-memory engine): J ≤ 8 are the fine tile levels, J ≤ 17 add the coarse levels
-/// of the same forward pass, J ≥ 18 a second (strided) pass over the slice.
+/// of the same forward pass, J ≥ 18 a second (strided) pass over the slice; `mapped_J` the
+/// same from the memory-mapped file.
 fn cost_by_levels(c: &mut Criterion) {
     let n = bench_n();
     let x = series(n);
     let mut group = c.benchmark_group("wv_by_levels");
     group.sample_size(10);
     group.throughput(Throughput::Elements(n as u64));
+    let file = MappedSeries::write(&x);
     for levels in [1, 8, 17, 18, default_levels(n)] {
         let mut acc = WvAccumulator::new(levels).unwrap();
         let mut out = vec![0.0; levels];
         group.bench_function(BenchmarkId::new("J", levels), |b| {
             b.iter(|| wavelet_variance_into(&mut acc, black_box(&x), &mut out).unwrap())
         });
+        // The coarse groups on the file's 4 KiB pages (the map's cost is the same for all J).
+        if levels >= 17 {
+            group.bench_function(BenchmarkId::new("mapped_J", levels), |b| {
+                b.iter(|| wavelet_variance_into(&mut acc, file.map().samples(), &mut out).unwrap())
+            });
+        }
     }
     group.finish();
 }
