@@ -3,12 +3,11 @@
 //! Classical WV with η3 intervals on a raw single-channel input is computed by the streaming
 //! estimator: memory ≈ 2^J values whatever N. A plain raw f64 file of at least
 //! [`IN_PLACE_MIN`] samples is read in place instead (a memory map, no copy of the record)
-//! by the in-memory engine (`so_wavelet::wv::wavelet_variance_into`: two passes on two
-//! threads whatever J, ≈ 10 MB of buffers at 10⁸ samples); its ν̂² equal the streamed ones to
-//! rounding. On an input of unknown length (stdin) J is capped
-//! at [`STREAM_LEVELS`] unless `--levels` says otherwise (2^24 values = 128 MiB), with a warning
-//! when the default J of the record would have been larger. Robust, Gaussian-interval and text
-//! inputs are computed in memory.
+//! by the in-memory engine ([`wavelet_variance_into`]: two passes on two threads whatever J,
+//! ≈ 12 MB of buffers at 10⁸ samples); its ν̂² equal the streamed ones to rounding. On an
+//! input of unknown length (stdin) J is capped at [`STREAM_LEVELS`] unless `--levels` says
+//! otherwise (2^24 values = 128 MiB), with a warning when the default J of the record would
+//! have been larger. Robust, Gaussian-interval and text inputs are computed in memory.
 
 use anyhow::Result;
 use clap::{Args, ValueEnum};
