@@ -58,7 +58,46 @@ const SLOW_REACH: usize = 1024;
 /// Reusable buffers of [`ModelCovariance::covariance_into`] (the variogram table).
 #[derive(Debug, Clone, Default)]
 pub struct ModelCovariance {
-    variogram: Vec<f64>,
+    variogram: Variogram,
+}
+
+/// V(x) of the noise components: a table of the stationary ones, WN and QN out to where every
+/// stationary autocovariance has decayed (twice its support plus a window, or the record),
+/// linear beyond it, and the RW's −γ²(x³ − x)/6 in closed form. A slow exponential's support
+/// ends far inside a long record, so the table is short (≈ 4·10⁴ values for φ = 0.999, not N).
+#[derive(Debug, Clone, Default)]
+struct Variogram {
+    table: Vec<f64>,
+    /// V(x + 1) − V(x) of the tabulated part beyond the table.
+    slope: f64,
+    /// γ² of the random walks.
+    rw: f64,
+}
+
+impl Variogram {
+    /// The whole table, nothing beyond it (the tests' reference).
+    #[cfg(test)]
+    fn full(table: Vec<f64>) -> Self {
+        Variogram {
+            table,
+            slope: 0.0,
+            rw: 0.0,
+        }
+    }
+
+    #[inline]
+    fn at(&self, x: usize) -> f64 {
+        let last = self.table.len() - 1;
+        let tabulated = match self.table.get(x) {
+            Some(&v) => v,
+            None => self.table[last] + (x - last) as f64 * self.slope,
+        };
+        if self.rw == 0.0 {
+            return tabulated;
+        }
+        let k = x as f64;
+        tabulated - self.rw * (k * k * k - k) / 6.0
+    }
 }
 
 /// A region around every critical lag and how it is summed.
@@ -174,40 +213,16 @@ impl ModelCovariance {
     /// would be a small difference of values near γ(0)·n² (a GM of β = 1e−12, σ² = 1.5e7
     /// summed from V gave V_11 × 10⁵).
     fn fill_variogram(&mut self, model: &Model, n: usize, dt: f64) -> Result<Terms> {
-        let v = &mut self.variogram;
-        v.clear();
-        v.resize(n + 1, 0.0);
         let mut terms = Terms {
             reach: 0,
             zones: Vec::new(),
             omega: 0.0,
             kappa4: 0.0,
         };
-        // The reach of the components tabulated lag by lag, and the slow exponentials
-        // (rate, reach).
-        let mut tabulated_reach = 0;
-        let mut slow = Vec::new();
+        let mut stationary = Vec::new();
         for c in model.components() {
             match c {
-                Process::WhiteNoise(p) => {
-                    let s2 = p.sigma2();
-                    v.iter_mut()
-                        .enumerate()
-                        .for_each(|(k, o)| *o += s2 * k as f64);
-                }
-                Process::QuantizationNoise(p) => {
-                    // x = e_t − e_{t−1}: a sum of n ≥ 1 consecutive values is e_t − e_{t−n}.
-                    // V is constant for n ≥ 1: its only kink, at 0, is a critical lag.
-                    v.iter_mut().skip(1).for_each(|o| *o += 2.0 * p.q2());
-                    terms.reach = terms.reach.max(1);
-                    terms.kappa4 += -1.2 * p.q2() * p.q2();
-                }
-                Process::RandomWalk(p) => {
-                    let g2 = p.gamma2();
-                    v.iter_mut().enumerate().for_each(|(k, o)| {
-                        let k = k as f64;
-                        *o -= g2 * (k * k * k - k) / 6.0;
-                    });
+                Process::WhiteNoise(_) | Process::QuantizationNoise(_) | Process::RandomWalk(_) => {
                 }
                 Process::Drift(p) => terms.omega += p.omega(),
                 Process::RandomConstant(_)
@@ -220,23 +235,59 @@ impl ModelCovariance {
                         reason: "its wavelet-variance covariance is not modelled",
                     });
                 }
-                stationary => {
-                    let gamma = Autocovariance::of(stationary, n, dt)?;
-                    let support = gamma.support();
-                    terms.reach = terms.reach.max(support + 1);
-                    match slow_exponential_rate(stationary, dt) {
-                        Some(rate) if support + 1 > SLOW_REACH => {
-                            slow.push((rate, support + 1));
-                            if support >= n {
-                                gamma.add_variogram(v, true);
-                                continue;
-                            }
-                        }
-                        _ => tabulated_reach = tabulated_reach.max(support + 1),
-                    }
-                    gamma.add_variogram(v, false);
-                }
+                other => stationary.push((other, Autocovariance::of(other, n, dt)?)),
             }
+        }
+        let length = stationary
+            .iter()
+            .map(|(_, g)| match g.support() {
+                s if s >= n => n,
+                s => 2 * (s + 1 + WINDOW as usize),
+            })
+            .fold(2, usize::max)
+            .min(n);
+        let variogram = &mut self.variogram;
+        let v = &mut variogram.table;
+        v.clear();
+        v.resize(length + 1, 0.0);
+        variogram.slope = 0.0;
+        variogram.rw = 0.0;
+        for c in model.components() {
+            match c {
+                Process::WhiteNoise(p) => {
+                    let s2 = p.sigma2();
+                    v.iter_mut()
+                        .enumerate()
+                        .for_each(|(k, o)| *o += s2 * k as f64);
+                    variogram.slope += s2;
+                }
+                Process::QuantizationNoise(p) => {
+                    // x = e_t − e_{t−1}: a sum of n ≥ 1 consecutive values is e_t − e_{t−n}.
+                    // V is constant for n ≥ 1: its only kink, at 0, is a critical lag.
+                    v.iter_mut().skip(1).for_each(|o| *o += 2.0 * p.q2());
+                    terms.reach = terms.reach.max(1);
+                    terms.kappa4 += -1.2 * p.q2() * p.q2();
+                }
+                Process::RandomWalk(p) => variogram.rw += p.gamma2(),
+                _ => {}
+            }
+        }
+        // The reach of the components tabulated lag by lag, and the slow exponentials
+        // (rate, reach).
+        let mut tabulated_reach = 0;
+        let mut slow = Vec::new();
+        for (process, gamma) in &stationary {
+            let support = gamma.support();
+            terms.reach = terms.reach.max(support + 1);
+            let mut shifted = false;
+            match slow_exponential_rate(process, dt) {
+                Some(rate) if support + 1 > SLOW_REACH => {
+                    slow.push((rate, support + 1));
+                    shifted = support >= n;
+                }
+                _ => tabulated_reach = tabulated_reach.max(support + 1),
+            }
+            variogram.slope += gamma.add_variogram(v, shifted);
         }
         terms.zones = zones(tabulated_reach, &mut slow);
         Ok(terms)
@@ -322,7 +373,8 @@ impl Autocovariance {
     /// only additions of the (mostly positive) autocovariances, no cancellation for φ → 1.
     /// With `shifted`, V(k) − γ(0)·k² = 2γ(0)·Σ_{i=1}^{k−1}(k − i)(ρ(i) − 1), ρ = γ/γ(0) (see
     /// [`ModelCovariance::fill_variogram`]): increments of one sign.
-    fn add_variogram(&self, v: &mut [f64], shifted: bool) {
+    /// Returns V(L + 1) − V(L) at the table's end L (the slope beyond it).
+    fn add_variogram(&self, v: &mut [f64], shifted: bool) -> f64 {
         match self {
             Self::Geometric { form, .. } => cumulate(v, form.iter(), shifted),
             Self::Table { gamma, .. } => cumulate(
@@ -334,8 +386,9 @@ impl Autocovariance {
     }
 }
 
-/// The two cumulative sums of [`Autocovariance::add_variogram`] over the lags γ(0), γ(1), ….
-fn cumulate(v: &mut [f64], mut lags: impl Iterator<Item = f64>, shifted: bool) {
+/// The two cumulative sums of [`Autocovariance::add_variogram`] over the lags γ(0), γ(1), …;
+/// the last increment.
+fn cumulate(v: &mut [f64], mut lags: impl Iterator<Item = f64>, shifted: bool) -> f64 {
     let g0 = lags.next().unwrap_or(0.0);
     let offset = if shifted { g0 } else { 0.0 };
     let mut partial = g0 - offset;
@@ -345,6 +398,7 @@ fn cumulate(v: &mut [f64], mut lags: impl Iterator<Item = f64>, shifted: bool) {
         *o += total;
         partial += 2.0 * (g - offset);
     }
+    partial
 }
 
 /// The zones around the critical lags: lag by lag within `tabulated_reach` (+ [`WINDOW`]), then
@@ -445,7 +499,7 @@ fn overlap(a1: i64, b1: i64, a2: i64, b2: i64) -> f64 {
 
 /// The lag sums of one pair of levels: S₂ = Σ c(τ)·γ(τ)², S₁ = Σ c(τ)·γ(τ).
 struct LagSums<'a> {
-    v: &'a [f64],
+    v: &'a Variogram,
     n: i64,
     lj: i64,
     lk: i64,
@@ -460,7 +514,7 @@ impl LagSums<'_> {
         let count = (self.n.min(self.n + tau) - self.lj.max(self.lk + tau) + 1) as f64;
         let mut g = 0.0;
         for &(d, w) in &self.offsets {
-            g += w * self.v[(tau + d).unsigned_abs() as usize];
+            g += w * self.v.at((tau + d).unsigned_abs() as usize);
         }
         (count, self.norm * g)
     }
@@ -494,7 +548,7 @@ impl LagSums<'_> {
 
 /// The summand of pair (j, k), its lag range and its critical lags.
 fn lag_sums(
-    v: &[f64],
+    v: &Variogram,
     n: usize,
     j: usize,
     k: usize,
@@ -654,7 +708,7 @@ mod tests {
         cov.covariance_into(model, n, levels, dt, &mut fast)
             .unwrap();
         let terms = cov.fill_variogram(model, n, dt).unwrap();
-        let plain = plain_variogram(model, n, dt, shift);
+        let plain = Variogram::full(plain_variogram(model, n, dt, shift));
         let exact = |j: usize, k: usize| {
             let (sums, low, high, _) = lag_sums(&plain, n, j, k, n as i64);
             let all = sums.direct(low, high);
