@@ -24,14 +24,15 @@
 //! filter width (M_J = 1 for J = log2 N): there ν̂_J is a single squared coefficient with
 //! variance 2ν⁴, not (2/M)Σγ².
 //!
-//! Cost: one variogram table of N + 1 values (O(N) additions per component; a component's
-//! autocovariance is computed only out to twice its support), then for each pair j ≤ k a sum
-//! over the lags where γ_jk ≠ 0, |τ| < L_j + L_k plus the decay length of the slowest AR/GM
-//! component (where |γ(k)| falls below 1e−9·γ(0)). Of that range only the ≤ 11 critical lags'
-//! neighbourhoods are not polynomials: within the reach of the short-memory components they
-//! are summed lag by lag, within a slow exponential's reach in pieces of a 32-node rule, and
-//! every stretch beyond from 8 nodes; O(1) nodes per pair for a slow exponential, whatever its
-//! decay length, and never an N × J matrix. Per-sample units.
+//! Cost: one variogram table out to twice the longest support among the stationary components
+//! (the record only for a component that reaches beyond it), linear beyond, the RW in closed
+//! form; then for each pair j ≤ k a sum over the lags where γ_jk ≠ 0, |τ| < L_j + L_k plus the
+//! decay length of the slowest AR/GM component (where |γ(k)| falls below 1e−9·γ(0)). Of that
+//! range only the ≤ 11 critical lags' neighbourhoods are not polynomials: within the reach of
+//! the short-memory components they are summed lag by lag, within a slow exponential's reach
+//! in pieces of a 32-node rule (module `node_rule`), and every stretch beyond from 8 nodes;
+//! O(1) nodes per pair for a slow exponential, whatever its decay length, and never an N × J
+//! matrix. Per-sample units.
 
 use nalgebra::DMatrix;
 use so_core::{Model, Process};
