@@ -315,14 +315,19 @@ fn model_jacobian_stacks_components() {
 #[test]
 fn wv_and_jacobian_together_equal_them_apart() {
     // Closed forms (GM, QN, RW, AR1), the roots' sum (AR(2)) and the generic sum (ARMA(2,1)):
-    // the one-pass evaluation the GMWM fit uses gives the same values to the last bit.
+    // the one-pass evaluation the GMWM fit uses gives the same Jacobian to the last bit and
+    // the same ν² within 1e−14 (model_wv takes AR1/GM from their f64 value-only form, the
+    // Jacobian's evaluation from the double-double one; they agree to 3e−15).
     let model: Model =
         "GM(0.3,2)+QN(0.01)+RW(1e-6)+AR1(0.99,0.1)+AR(0.5,-0.3,1)+ARMA(2,1,0.4,0.2,0.3,1)"
             .parse()
             .unwrap();
     let (levels, dt) = (9, 0.01);
     let (nu, jac) = model_wv_and_jacobian(&model, levels, dt).unwrap();
-    assert_eq!(nu, model_wv(&model, levels, dt).unwrap());
+    let values = model_wv(&model, levels, dt).unwrap();
+    for (a, b) in nu.iter().zip(&values) {
+        assert!((a - b).abs() <= 1e-14 * b.abs(), "{a:e} vs {b:e}");
+    }
     assert_eq!(jac, model_wv_jacobian(&model, levels, dt).unwrap());
 }
 

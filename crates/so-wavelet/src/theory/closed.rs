@@ -130,18 +130,92 @@ fn ar1_eps_dyadic<const DERIVATIVE: bool>(
 }
 
 /// AR1(φ, σ²) at m = 2^l, l = 0..`levels`: `f(l, AV, ∂/∂φ, ∂/∂σ²)` (as [`ar1`] per level);
-/// with `DERIVATIVE` false only the AV (the derivatives passed as 0).
+/// with `DERIVATIVE` false only the AV (the derivatives passed as 0), for φ ∈ (0, 1) from the
+/// f64 form [`ar1_unit_av`] (within 1e−14 of the double-double one).
 pub fn ar1_dyadic<const DERIVATIVE: bool>(
     phi: f64,
     sigma2: f64,
     levels: usize,
-    f: impl FnMut(usize, f64, f64, f64),
+    mut f: impl FnMut(usize, f64, f64, f64),
 ) {
+    if !DERIVATIVE && phi > 0.0 && phi < 1.0 {
+        // 1 − φ is exact for φ ≥ 1/2 (Sterbenz), so λ keeps its digits as φ → 1.
+        let rate = if phi >= 0.5 {
+            -(-(1.0 - phi)).ln_1p()
+        } else {
+            -phi.ln()
+        };
+        let gamma0 = sigma2 / (-(-2.0 * rate).exp_m1());
+        for l in 0..levels {
+            f(l, gamma0 * ar1_unit_av(rate, (1u64 << l) as f64), 0.0, 0.0);
+        }
+        return;
+    }
     ar1_eps_dyadic::<DERIVATIVE>(Dd::from(1.0) - Dd::from(phi), sigma2, levels, f);
 }
 
+/// AV(m)/γ(0) of an AR1 of decay rate λ = −ln φ > 0 in plain f64, free of the (1 − φ)³
+/// cancellation of the textbook form: with u = mλ,
+///
+/// ```text
+/// m² (1 − φ)² AV/γ(0) = e^(−λ)·[2m (sinh λ − λ) + G(u)],   G(u) = 2u − 3 + 4e^(−u) − e^(−2u),
+/// ```
+///
+/// both terms ≥ 0 (G′(u) = 2(1 − e^(−u))² ≥ 0, G(0) = 0), each from its series where it
+/// would cancel (sinh λ − λ for λ < 2, G for u < 1); below λ = 2 the form is divided by λ²
+/// throughout, so nothing underflows as λ → 0 (AV/γ(0) → λ(2m³ + m)/(3m²), a random walk).
+fn ar1_unit_av(rate: f64, m: f64) -> f64 {
+    let u = m * rate;
+    let decay = (-rate).exp();
+    if rate >= 2.0 {
+        let a = -(-rate).exp_m1();
+        let num = m * -(-2.0 * rate).exp_m1() - 2.0 * m * rate * decay + decay * excess(u);
+        return num / (m * m * a * a);
+    }
+    // (sinh λ − λ)/λ² = Σ_{k≥1} λ^(2k−1)/(2k+1)!.
+    let (mut term, mut sinh_excess) = (rate / 6.0, 0.0);
+    for k in 1..40 {
+        sinh_excess += term;
+        if term <= 1e-18 * sinh_excess {
+            break;
+        }
+        term *= rate * rate / ((2 * k + 2) * (2 * k + 3)) as f64;
+    }
+    // G(u)/λ² = m²·G(u)/u².
+    let g_scaled = if u < 1.0 {
+        m * m * excess_series_over_u2(u)
+    } else {
+        excess(u) / (rate * rate)
+    };
+    let a_scaled = -(-rate).exp_m1() / rate;
+    decay * (2.0 * m * sinh_excess + g_scaled) / (m * m * a_scaled * a_scaled)
+}
+
+/// G(u) = 2u − 3 + 4e^(−u) − e^(−2u) directly (for u ≥ 1, where it loses at most a digit).
+fn excess(u: f64) -> f64 {
+    2.0 * u - 3.0 + 4.0 * (-u).exp() - (-2.0 * u).exp()
+}
+
+/// G(u)/u² = Σ_{p≥3} (4(−1)^p − (−2)^p)·u^(p−2)/p! for u < 1.
+fn excess_series_over_u2(u: f64) -> f64 {
+    let mut sum = 0.0;
+    // u^(p−2)/p! and (−1)^p, (−2)^p.
+    let (mut power, mut minus_one, mut minus_two) = (u / 6.0, -1.0, -8.0);
+    for p in 3..40 {
+        let term = (4.0 * minus_one - minus_two) * power;
+        sum += term;
+        if term.abs() <= 1e-18 * sum.abs() {
+            break;
+        }
+        power *= u / (p + 1) as f64;
+        minus_one = -minus_one;
+        minus_two *= -2.0;
+    }
+    sum
+}
+
 /// GM(β, σ²) at Δt and m = 2^l, l = 0..`levels`: `f(l, AV, ∂/∂β, ∂/∂σ²)` (as [`gm`] per
-/// level); with `DERIVATIVE` false only the AV.
+/// level); with `DERIVATIVE` false only the AV, from the f64 form [`ar1_unit_av`] at λ = βΔt.
 pub fn gm_dyadic<const DERIVATIVE: bool>(
     beta: f64,
     sigma2: f64,
@@ -149,6 +223,13 @@ pub fn gm_dyadic<const DERIVATIVE: bool>(
     levels: usize,
     mut f: impl FnMut(usize, f64, f64, f64),
 ) {
+    if !DERIVATIVE && beta * dt > 0.0 {
+        let rate = beta * dt;
+        for l in 0..levels {
+            f(l, sigma2 * ar1_unit_av(rate, (1u64 << l) as f64), 0.0, 0.0);
+        }
+        return;
+    }
     let map = GmToAr1::new(beta, sigma2, dt);
     ar1_eps_dyadic::<DERIVATIVE>(
         Dd::from(map.eps),
@@ -255,6 +336,54 @@ pub fn sinusoid(amplitude: f64, freq_hz: f64, dt: f64, m: f64) -> (f64, Vec<f64>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_f64_ar1_form_equals_the_double_double_one() {
+        // λ from 1e−6 (where the double-double numerator still has 14 digits after its
+        // (1 − φ)³ cancellation) to a white noise, m from 1 to 2^45: the value-only f64 form
+        // against the double-double kernel (ε = −expm1(−λ) given exactly to both).
+        let mut worst = 0.0f64;
+        for rate in [
+            1e-6f64, 3e-5, 1e-4, 1e-2, 0.3, 0.99, 1.0, 1.7, 2.0, 2.5, 7.0, 40.0, 800.0,
+        ] {
+            let eps = Dd::from(-(-rate).exp_m1());
+            let mut pm = Dd::from(1.0) - eps;
+            // γ(0) = 1: σ_w² = 1 − φ².
+            let sigma2_w = -(-2.0 * rate).exp_m1();
+            for l in 0..46 {
+                let m = (1u64 << l) as f64;
+                let reference = ar1_eps_kernel::<false>(eps, pm, sigma2_w, m).0;
+                let value = ar1_unit_av(rate, m);
+                let rel = ((value - reference) / reference).abs();
+                assert!(
+                    rel < 1e-14,
+                    "λ = {rate:e}, m = 2^{l}: {value:e} vs {reference:e}"
+                );
+                worst = worst.max(rel);
+                pm = pm * pm;
+            }
+        }
+        println!("worst relative difference {worst:.2e}");
+    }
+
+    #[test]
+    fn the_f64_ar1_form_tends_to_the_random_walk_where_double_double_cancels() {
+        // λ = 1e−13 … 1e−9 (φ within 1e−9 of 1: the double-double form has lost its digits,
+        // e.g. −1.2e−6 for 1e−13 at m = 1): AV/γ(0) = λ(2m³ + m)/(3m²)·(1 + O(λ) + O(u)),
+        // u = mλ ≤ 1e−4, the random walk of γ² = 2λγ(0) (docs/theory.md §2.3).
+        for rate in [1e-13, 1e-11, 1e-9] {
+            for l in 0..17 {
+                let m = (1u64 << l) as f64;
+                let walk = rate * (2.0 * m * m * m + m) / (3.0 * m * m);
+                let value = ar1_unit_av(rate, m);
+                let rel = ((value - walk) / walk).abs();
+                assert!(
+                    rel <= 2.0 * m * rate + 1e-14,
+                    "λ = {rate:e}, m = {m}: {value:e} vs {walk:e}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn the_fma_build_and_the_value_only_ar1_form_give_the_same_bits() {
