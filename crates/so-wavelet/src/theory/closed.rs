@@ -130,21 +130,22 @@ fn ar1_eps_dyadic<const DERIVATIVE: bool>(
 }
 
 /// AR1(φ, σ²) at m = 2^l, l = 0..`levels`: `f(l, AV, ∂/∂φ, ∂/∂σ²)` (as [`ar1`] per level);
-/// with `DERIVATIVE` false only the AV (the derivatives passed as 0), for φ ∈ (0, 1) from the
-/// f64 form [`ar1_unit_av`] (within 1e−14 of the double-double one).
+/// with `DERIVATIVE` false only the AV (the derivatives passed as 0), for λ = −ln φ ≥
+/// [`F64_FORM_FROM_RATE`] from the f64 form [`ar1_unit_av`] (within 3e−15 of the double-double
+/// one).
 pub fn ar1_dyadic<const DERIVATIVE: bool>(
     phi: f64,
     sigma2: f64,
     levels: usize,
     mut f: impl FnMut(usize, f64, f64, f64),
 ) {
-    if !DERIVATIVE && phi > 0.0 && phi < 1.0 {
-        // 1 − φ is exact for φ ≥ 1/2 (Sterbenz), so λ keeps its digits as φ → 1.
-        let rate = if phi >= 0.5 {
-            -(-(1.0 - phi)).ln_1p()
-        } else {
-            -phi.ln()
-        };
+    // 1 − φ is exact for φ ≥ 1/2 (Sterbenz), so λ keeps its digits as φ → 1.
+    let rate = if phi >= 0.5 {
+        -(-(1.0 - phi)).ln_1p()
+    } else {
+        -phi.ln()
+    };
+    if !DERIVATIVE && phi > 0.0 && rate >= F64_FORM_FROM_RATE {
         let gamma0 = sigma2 / (-(-2.0 * rate).exp_m1());
         for l in 0..levels {
             f(l, gamma0 * ar1_unit_av(rate, (1u64 << l) as f64), 0.0, 0.0);
@@ -153,6 +154,14 @@ pub fn ar1_dyadic<const DERIVATIVE: bool>(
     }
     ar1_eps_dyadic::<DERIVATIVE>(Dd::from(1.0) - Dd::from(phi), sigma2, levels, f);
 }
+
+/// Decay rate λ from which a value-only AR1/GM evaluation takes the f64 form: the two forms
+/// agree to 3e−15 above it. Below it the double-double numerator loses its digits to the
+/// (1 − φ)³ cancellation (at λ = 1e−13 and m = 1 it gives −1.2e−6 where the AV is 1e−13), and
+/// the Jacobian, still from that form, would disagree with the values (in the GMWM Monte
+/// Carlo it cost the J-test of one power replicate whose first step reached λ = 1e−12); both
+/// are kept on the same form until the derivatives have a cancellation-free f64 form too.
+const F64_FORM_FROM_RATE: f64 = 1e-6;
 
 /// AV(m)/γ(0) of an AR1 of decay rate λ = −ln φ > 0 in plain f64, free of the (1 − φ)³
 /// cancellation of the textbook form: with u = mλ,
@@ -215,7 +224,8 @@ fn excess_series_over_u2(u: f64) -> f64 {
 }
 
 /// GM(β, σ²) at Δt and m = 2^l, l = 0..`levels`: `f(l, AV, ∂/∂β, ∂/∂σ²)` (as [`gm`] per
-/// level); with `DERIVATIVE` false only the AV, from the f64 form [`ar1_unit_av`] at λ = βΔt.
+/// level); with `DERIVATIVE` false only the AV, from the f64 form [`ar1_unit_av`] at λ = βΔt
+/// ≥ [`F64_FORM_FROM_RATE`].
 pub fn gm_dyadic<const DERIVATIVE: bool>(
     beta: f64,
     sigma2: f64,
@@ -223,7 +233,7 @@ pub fn gm_dyadic<const DERIVATIVE: bool>(
     levels: usize,
     mut f: impl FnMut(usize, f64, f64, f64),
 ) {
-    if !DERIVATIVE && beta * dt > 0.0 {
+    if !DERIVATIVE && beta * dt >= F64_FORM_FROM_RATE {
         let rate = beta * dt;
         for l in 0..levels {
             f(l, sigma2 * ar1_unit_av(rate, (1u64 << l) as f64), 0.0, 0.0);
