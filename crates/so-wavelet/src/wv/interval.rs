@@ -22,6 +22,7 @@
 //!   reference constant's true efficiency 0.727, so it covered 98.8–100 % at 95 % on white noise.
 
 use super::IntervalKind;
+use super::block_lags::{BlockLags, LagSum};
 use super::influence::ScaleInfluence;
 use crate::WaveletError;
 use realfft::RealFftPlanner;
@@ -101,19 +102,11 @@ fn lag_sum_prefix(
     j: usize,
     k: impl Fn(f64) -> f64,
 ) -> Result<f64, f64> {
-    let significant = 2.0 / (coefficient_count as f64).sqrt();
-    let support = 2usize << j;
-    let mut sum = k(1.0);
-    for (tau, &r) in rho.iter().enumerate().skip(1) {
-        if tau > support && r.abs() < significant {
-            return Ok(sum);
-        }
-        sum += 2.0 * k(r);
-    }
-    if rho.len() >= coefficient_count {
-        Ok(sum)
-    } else {
-        Err(sum)
+    let mut sum = LagSum::new(coefficient_count, j, k);
+    match sum.feed(rho.get(1..).unwrap_or_default()) {
+        Some(total) => Ok(total),
+        None if rho.len() >= coefficient_count => Ok(sum.finish()),
+        None => Err(sum.finish()),
     }
 }
 
@@ -159,6 +152,7 @@ pub struct AhatPlan {
     input: Vec<f64>,
     spectrum: Vec<Complex<f64>>,
     scratch: Vec<Complex<f64>>,
+    blocks: BlockLags,
 }
 
 impl std::fmt::Debug for AhatPlan {
@@ -183,6 +177,7 @@ impl AhatPlan {
             input: Vec::new(),
             spectrum: Vec::new(),
             scratch: Vec::new(),
+            blocks: BlockLags::new(),
         }
     }
 
@@ -216,12 +211,9 @@ impl AhatPlan {
 
     /// Σ_τ k(ρ̂_τ) of `w` over the lags of the module doc (level `j`). Why not
     /// [`Self::autocorrelations`]: the sum stops a little beyond the filter support 2^(j+1),
-    /// and the lags 0..L of a zero-padded FFT of length n are exact (linear, not circular)
-    /// whenever n ≥ M + L. So ρ̂ is first computed in the smallest power of two that holds
-    /// the support (half the 2M of all lags at the fine levels of a long record), and over all
-    /// lags only when the sum is still running at the end of that prefix: the same sum.
-    /// At the fine levels (support ≤ [`DIRECT_SUPPORT`]) the lags up to the support and
-    /// [`DIRECT_EXTRA`] beyond are summed directly, cheaper than two FFTs of length ≥ M.
+    /// so ρ̂ is computed lag block by lag block until it does (module `block_lags`): the same
+    /// sum. At the finest levels (support ≤ [`DIRECT_SUPPORT`]) the lags up to the support and
+    /// [`DIRECT_EXTRA`] beyond are summed directly, cheaper still.
     pub(crate) fn lag_sum(&mut self, w: &[f64], j: usize, k: impl Fn(f64) -> f64) -> f64 {
         let m = w.len();
         let support = 2usize << j;
@@ -231,12 +223,7 @@ impl AhatPlan {
                 return sum;
             }
         }
-        let n = (m + support + 1).next_power_of_two();
-        let lags = (n - m).min(m.saturating_sub(1));
-        match lag_sum_prefix(self.autocorrelations_to(w, lags), m, j, &k) {
-            Ok(sum) => sum,
-            Err(_) => lag_sum(self.autocorrelations_to(w, m.saturating_sub(1)), m, j, k),
-        }
+        self.blocks.lag_sum(w, j, LagSum::new(m, j, k))
     }
 
     /// η_rob of the coefficients `w` of level `j` (as [`robust_edf`], ρ̂ only as far as needed).
@@ -279,7 +266,7 @@ impl AhatPlan {
 }
 
 /// Largest filter support 2^(j+1) whose lag sum is summed directly (see [`AhatPlan::lag_sum`]).
-const DIRECT_SUPPORT: usize = 64;
+const DIRECT_SUPPORT: usize = 4;
 
 /// Lags beyond the support computed directly: beyond the support the coefficients of a
 /// short-memory level are uncorrelated, and 16 consecutive |ρ̂| ≥ 2/√M by chance have

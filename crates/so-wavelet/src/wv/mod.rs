@@ -30,6 +30,7 @@
 //! ```
 
 mod biweight_sums;
+mod block_lags;
 mod blocked;
 mod coefficients;
 pub mod contamination;

@@ -1,0 +1,209 @@
+//! The lag sum Σ_τ k(ρ̂_τ) of one level's coefficients (module `interval`) by blocked
+//! correlation, lag block by lag block until its stop rule ends it (docs/theory.md §4.8).
+//!
+//! With the coefficients cut into blocks of B (t = b·B + i) and a lag τ = r·B + d (0 ≤ d < B),
+//! w_t·w_{t+τ} pairs block b with blocks b + r and b + r + 1, so with A_b the spectrum of block
+//! b zero-padded to 2B, and A_{b+r} + (−1)^k·A_{b+r+1} that of the two blocks side by side,
+//!
+//! ```text
+//! Σ_t w_t·w_{t+rB+d} = IDFT_2B[ Σ_b conj(A_b)·(A_{b+r} + (−1)^k·A_{b+r+1}) ](d)
+//!                    = IDFT_2B[ X_r + (−1)^k·X_{r+1} ](d),   X_r = Σ_b conj(A_b)·A_{b+r},   0 ≤ d < B
+//! ```
+//!
+//! exactly (the pair spans 2B, so the circular correlation does not wrap). Why: the sum stops
+//! a little beyond the filter support 2^(j+1) (1.0–2.3 supports at every level of
+//! AR1(0.999)+WN at N = 10⁶), while one FFT over all lags of a level of 10⁶ coefficients has
+//! length 2^21, and planning an FFT (its twiddle factors) costs about as much as running it:
+//! the levels' two FFTs of 2^20 and 2^21 took 60 % of `so wv --robust`. Here each block is
+//! transformed once, each lag block costs one multiply-add per coefficient and one inverse
+//! FFT of 2B, and B ≤ [`MAX_BLOCK`] keeps every plan small.
+
+use realfft::RealFftPlanner;
+use realfft::num_complex::Complex;
+
+/// Smallest block (shorter FFTs cost more per coefficient than they save).
+const MIN_BLOCK: usize = 512;
+
+/// Largest block: the plans of 2B ≤ 2^16 points cost ~1 ms; the coarse levels, whose sums run
+/// over most lags, pay instead one multiply-add per coefficient and lag block.
+const MAX_BLOCK: usize = 1 << 15;
+
+/// Σ_τ k(ρ̂_τ) under the stop rule of module `interval`, fed ρ̂_1, ρ̂_2, … in order.
+pub(crate) struct LagSum<K> {
+    k: K,
+    sum: f64,
+    next: usize,
+    significant: f64,
+    support: usize,
+}
+
+impl<K: Fn(f64) -> f64> LagSum<K> {
+    /// The sum over τ = 0 (k(1)) of level `j`'s `count` coefficients.
+    pub(crate) fn new(count: usize, j: usize, k: K) -> Self {
+        LagSum {
+            sum: k(1.0),
+            k,
+            next: 1,
+            significant: 2.0 / (count as f64).sqrt(),
+            support: 2usize << j,
+        }
+    }
+
+    /// Adds 2k(ρ̂_τ) for the lags τ = next, next + 1, … of `rho`; the sum once the rule stops.
+    pub(crate) fn feed(&mut self, rho: &[f64]) -> Option<f64> {
+        for &r in rho {
+            if self.next > self.support && r.abs() < self.significant {
+                return Some(self.sum);
+            }
+            self.sum += 2.0 * (self.k)(r);
+            self.next += 1;
+        }
+        None
+    }
+
+    /// The sum so far (every lag fed).
+    pub(crate) fn finish(self) -> f64 {
+        self.sum
+    }
+}
+
+/// Reusable plans and buffers of the blocked lag sums.
+pub(crate) struct BlockLags {
+    planner: RealFftPlanner<f64>,
+    input: Vec<f64>,
+    /// Block b's spectrum at `b·(B + 1)..(b + 1)·(B + 1)`.
+    spectra: Vec<Complex<f64>>,
+    cross: Vec<Complex<f64>>,
+    next: Vec<Complex<f64>>,
+    scratch: Vec<Complex<f64>>,
+}
+
+impl BlockLags {
+    pub(crate) fn new() -> Self {
+        BlockLags {
+            planner: RealFftPlanner::new(),
+            input: Vec::new(),
+            spectra: Vec::new(),
+            cross: Vec::new(),
+            next: Vec::new(),
+            scratch: Vec::new(),
+        }
+    }
+
+    /// The lag sum of the coefficients `w` of level `j` (`sum` fresh from [`LagSum::new`]),
+    /// ρ̂_τ = ŝ_τ/ŝ_0, ŝ_τ = Σ_t w_t·w_{t+τ} (not demeaned); ρ̂ = 0 for an all-zero `w`.
+    pub(crate) fn lag_sum<K: Fn(f64) -> f64>(
+        &mut self,
+        w: &[f64],
+        j: usize,
+        mut sum: LagSum<K>,
+    ) -> f64 {
+        let m = w.len();
+        let block = (2usize << j)
+            .next_power_of_two()
+            .clamp(MIN_BLOCK, MAX_BLOCK);
+        let (n, bins) = (2 * block, block + 1);
+        let forward = self.planner.plan_fft_forward(n);
+        let inverse = self.planner.plan_fft_inverse(n);
+        let scratch = forward.get_scratch_len().max(inverse.get_scratch_len());
+        self.scratch.resize(scratch, Complex::new(0.0, 0.0));
+        self.input.resize(n, 0.0);
+        let blocks = m.div_ceil(block);
+        self.spectra.resize(blocks * bins, Complex::new(0.0, 0.0));
+        for (b, spectrum) in self.spectra.chunks_exact_mut(bins).enumerate() {
+            let values = &w[b * block..m.min((b + 1) * block)];
+            self.input[..values.len()].copy_from_slice(values);
+            self.input[values.len()..].fill(0.0);
+            forward
+                .process_with_scratch(&mut self.input, spectrum, &mut self.scratch)
+                .expect("buffer sizes come from the plan");
+        }
+        let mut s0 = 0.0;
+        // X_r = Σ_b conj(A_b)·A_{b+r}: the cross-spectrum of lag block r is X_r + (−1)^k·X_{r+1}.
+        self.pairs(0, blocks, bins);
+        for r in 0..blocks {
+            std::mem::swap(&mut self.cross, &mut self.next);
+            self.pairs(r + 1, blocks, bins);
+            for (k, (acc, far)) in self.cross.iter_mut().zip(&self.next).enumerate() {
+                if k % 2 == 0 {
+                    *acc += far;
+                } else {
+                    *acc -= far;
+                }
+            }
+            // The DC and Nyquist bins of a real sequence's spectrum are real.
+            self.cross[0].im = 0.0;
+            self.cross[bins - 1].im = 0.0;
+            inverse
+                .process_with_scratch(&mut self.cross, &mut self.input, &mut self.scratch)
+                .expect("buffer sizes come from the plan");
+            if r == 0 {
+                s0 = self.input[0];
+            }
+            let lags = &mut self.input[..block.min(m - r * block)];
+            if s0 <= 0.0 {
+                lags.fill(0.0);
+            } else {
+                lags.iter_mut().for_each(|s| *s /= s0);
+            }
+            let fresh = if r == 0 { &lags[1..] } else { &lags[..] };
+            if let Some(total) = sum.feed(fresh) {
+                return total;
+            }
+        }
+        sum.finish()
+    }
+
+    /// `next` = X_r = Σ_b conj(A_b)·A_{b+r} over the `blocks` spectra of `bins` bins (0 for
+    /// r ≥ blocks).
+    fn pairs(&mut self, r: usize, blocks: usize, bins: usize) {
+        self.next.clear();
+        self.next.resize(bins, Complex::new(0.0, 0.0));
+        for b in 0..blocks.saturating_sub(r) {
+            let own = &self.spectra[b * bins..(b + 1) * bins];
+            let far = &self.spectra[(b + r) * bins..(b + r + 1) * bins];
+            for (acc, (a, c)) in self.next.iter_mut().zip(own.iter().zip(far)) {
+                *acc += a.conj() * c;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The rule over ρ̂ from direct sums at every lag.
+    fn direct(w: &[f64], j: usize, k: impl Fn(f64) -> f64) -> f64 {
+        let s = |tau: usize| w.iter().zip(&w[tau..]).map(|(a, b)| a * b).sum::<f64>();
+        let (s0, mut sum) = (s(0), LagSum::new(w.len(), j, k));
+        let rho: Vec<f64> = (1..w.len()).map(|tau| s(tau) / s0).collect();
+        sum.feed(&rho).unwrap_or_else(|| sum.finish())
+    }
+
+    #[test]
+    fn blocked_sums_are_the_direct_ones() {
+        // Correlated over ~2000 lags (a moving sum of 2000): at j = 3 the rule runs through
+        // four lag blocks of 512, at j = 9 (blocks of 2048) into the second; at j = 12 the
+        // block (8192) is longer than the series and the sum runs over every lag.
+        let white: Vec<f64> = (0..7000u64)
+            .map(|k| ((k * 2_654_435_761) % 10_007) as f64 / 10_007.0 - 0.5)
+            .collect();
+        let smooth: Vec<f64> = white.windows(2000).map(|v| v.iter().sum::<f64>()).collect();
+        let k = |r: f64| r * r + 0.5 * r.powi(4);
+        let mut blocks = BlockLags::new();
+        for w in [&white, &smooth] {
+            for j in [3, 9, 12] {
+                let fast = blocks.lag_sum(w, j, LagSum::new(w.len(), j, k));
+                let slow = direct(w, j, k);
+                assert!(
+                    (fast - slow).abs() <= 1e-12 * slow,
+                    "j {j}: {fast} vs {slow}"
+                );
+            }
+        }
+        let zeros = vec![0.0; 3000];
+        // ρ̂ = 0: k(1) plus 2k(0) = 0 up to the support.
+        assert_eq!(blocks.lag_sum(&zeros, 4, LagSum::new(3000, 4, k)), 1.5);
+    }
+}
