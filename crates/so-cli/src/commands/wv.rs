@@ -225,9 +225,15 @@ pub fn run(args: &WvArgs, json: bool) -> Result<()> {
     if !streamable {
         return channels::run(&args.input, json, |series, fs| {
             let config = config(args, 1.0 / fs);
-            let estimate = wavelet_variance(&series.values, &config)?;
+            // Independent passes over the record: the second core takes the contamination
+            // check while the first runs the estimate's serial level passes.
+            let (estimate, warnings) = rayon::join(
+                || wavelet_variance(&series.values, &config),
+                || contamination_warnings(&series.values, 1.0 / fs, args.robust),
+            );
+            let estimate = estimate?;
+            let warnings = warnings?;
             let theory = theory(model.as_ref(), estimate.levels.len(), 1.0 / fs)?;
-            let warnings = contamination_warnings(&series.values, 1.0 / fs, args.robust)?;
             Ok(report(&estimate, theory, warnings))
         });
     }

@@ -35,25 +35,40 @@ pub(crate) struct BiweightSums {
     count: f64,
 }
 
+thread_local! {
+    /// One table per thread, reused level after level: a fresh 2.6 MB table per level cost
+    /// its page faults (≈ 640 per level) on top of the pass.
+    static TABLE: std::cell::RefCell<Vec<[f64; 5]>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 impl BiweightSums {
-    /// From the coefficients `y`, their standard deviation `sd` (the reference standardises by
-    /// it first) and the biweight constant `c`.
-    pub(crate) fn new(y: &[f64], sd: f64, c: f64) -> Self {
+    /// `f` of the sums of the coefficients `y`, their standard deviation `sd` (the reference
+    /// standardises by it first) and the biweight constant `c`, in this thread's table.
+    pub(crate) fn with<R>(y: &[f64], sd: f64, c: f64, f: impl FnOnce(&BiweightSums) -> R) -> R {
+        TABLE.with(|table| {
+            let mut prefix = table.take();
+            prefix.clear();
+            prefix.resize(BUCKETS + 1, [0.0; 5]);
+            let sums = Self::fill(prefix, y, sd, c);
+            let result = f(&sums);
+            table.replace(sums.prefix);
+            result
+        })
+    }
+
+    /// The sums in `prefix` (zeroed, BUCKETS + 1 entries).
+    fn fill(mut prefix: Vec<[f64; 5]>, y: &[f64], sd: f64, c: f64) -> Self {
         let c2 = c * c;
         let width = 2.0 * c2 / BUCKETS as f64;
-        let mut prefix = vec![[0.0; 5]; BUCKETS + 1];
-        for &v in y {
-            let x = v / sd;
-            let q = x * x;
-            if q <= 2.0 * c2 {
-                let b = ((q / width) as usize).min(BUCKETS - 1);
-                let mut power = q;
-                for s in prefix[b + 1].iter_mut() {
-                    *s += power;
-                    power *= q;
-                }
-            }
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked on the line above.
+            unsafe { accumulate_avx2(&mut prefix, y, sd, c2, width) };
+        } else {
+            accumulate(&mut prefix, y, sd, c2, width);
         }
+        #[cfg(not(target_arch = "x86_64"))]
+        accumulate(&mut prefix, y, sd, c2, width);
         for b in 0..BUCKETS {
             let below = prefix[b];
             for (s, p) in prefix[b + 1].iter_mut().zip(below) {
@@ -89,6 +104,40 @@ impl BiweightSums {
     }
 }
 
+/// Adds q^k, k = 1..5, q = (v/sd)², of every value with q ≤ 2c² into `prefix[b + 1]`,
+/// b = ⌊q/width⌋. Why in chunks: the two divisions per value are the cost of the pass, and
+/// only a loop free of the scattered adds lets the compiler issue them as vector divisions;
+/// the same operations on the same values, so the same bits.
+#[inline(always)]
+fn accumulate(prefix: &mut [[f64; 5]], y: &[f64], sd: f64, c2: f64, width: f64) {
+    const CHUNK: usize = 64;
+    let (mut squares, mut scaled) = ([0.0; CHUNK], [0.0; CHUNK]);
+    for chunk in y.chunks(CHUNK) {
+        for ((q, s), &v) in squares.iter_mut().zip(scaled.iter_mut()).zip(chunk) {
+            let x = v / sd;
+            *q = x * x;
+            *s = *q / width;
+        }
+        for (&q, &s) in squares.iter().zip(&scaled).take(chunk.len()) {
+            if q <= 2.0 * c2 {
+                let b = (s as usize).min(BUCKETS - 1);
+                let mut power = q;
+                for sum in prefix[b + 1].iter_mut() {
+                    *sum += power;
+                    power *= q;
+                }
+            }
+        }
+    }
+}
+
+/// [`accumulate`] compiled for AVX2: four divisions per instruction (no FMA: the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn accumulate_avx2(prefix: &mut [[f64; 5]], y: &[f64], sd: f64, c2: f64, width: f64) {
+    accumulate(prefix, y, sd, c2, width);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -122,7 +171,7 @@ mod tests {
             .collect();
         let sd = 0.9;
         for c in [4.973362, 2.5] {
-            let sums = BiweightSums::new(&y, sd, c);
+            let sums = BiweightSums::fill(vec![[0.0; 5]; BUCKETS + 1], &y, sd, c);
             for i in 1..=400 {
                 let s2 = (2.0 * i as f64 / 400.0 + 1e-3 * (i % 7) as f64).min(2.0);
                 let (fast, slow) = (sums.mean(s2), direct(&y, sd, c, s2));
@@ -158,9 +207,10 @@ mod tests {
             .collect();
         let (sd, c) = (1.3, 4.973362);
         let a = crate::wv::robust::biweight_a(c);
-        let sums = BiweightSums::new(&y, sd, c);
         let tol = crate::wv::robust::R_OPTIMIZE_TOL;
-        let fast = crate::wv::robust::brent_fmin(0.0, 2.0, |s2| (sums.mean(s2) - a).powi(2), tol);
+        let fast = BiweightSums::with(&y, sd, c, |sums| {
+            crate::wv::robust::brent_fmin(0.0, 2.0, |s2| (sums.mean(s2) - a).powi(2), tol)
+        });
         let slow =
             crate::wv::robust::brent_fmin(0.0, 2.0, |s2| (direct(&y, sd, c, s2) - a).powi(2), tol);
         assert!((fast - slow).abs() <= 1e-9, "{fast} vs {slow}");

@@ -67,6 +67,10 @@ impl<K: Fn(f64) -> f64> LagSum<K> {
     }
 }
 
+/// Products X_r computed per sweep over the blocks (the sums of the finest levels stop in lag
+/// block 0, which needs X_0 and X_1, those of the coarser ones mostly by lag block 2).
+const BATCH: usize = 4;
+
 /// Reusable plans and buffers of the blocked lag sums.
 pub(crate) struct BlockLags {
     planner: RealFftPlanner<f64>,
@@ -74,7 +78,7 @@ pub(crate) struct BlockLags {
     /// Block b's spectrum at `b·(B + 1)..(b + 1)·(B + 1)`.
     spectra: Vec<Complex<f64>>,
     cross: Vec<Complex<f64>>,
-    next: Vec<Complex<f64>>,
+    products: Vec<Complex<f64>>,
     scratch: Vec<Complex<f64>>,
 }
 
@@ -85,7 +89,7 @@ impl BlockLags {
             input: Vec::new(),
             spectra: Vec::new(),
             cross: Vec::new(),
-            next: Vec::new(),
+            products: Vec::new(),
             scratch: Vec::new(),
         }
     }
@@ -120,17 +124,29 @@ impl BlockLags {
         }
         let mut s0 = 0.0;
         // X_r = Σ_b conj(A_b)·A_{b+r}: the cross-spectrum of lag block r is X_r + (−1)^k·X_{r+1}.
-        self.pairs(0, blocks, bins);
+        // `products` holds X_first..X_{first+BATCH−1}.
+        let mut first = 0;
+        self.products.clear();
+        self.products.resize(BATCH * bins, Complex::new(0.0, 0.0));
+        self.pairs(first, 0, blocks, bins);
         for r in 0..blocks {
-            std::mem::swap(&mut self.cross, &mut self.next);
-            self.pairs(r + 1, blocks, bins);
-            for (k, (acc, far)) in self.cross.iter_mut().zip(&self.next).enumerate() {
-                if k % 2 == 0 {
-                    *acc += far;
-                } else {
-                    *acc -= far;
-                }
+            if r + 1 == first + BATCH {
+                // X_r, the batch's last, is the next batch's first.
+                self.products
+                    .copy_within((BATCH - 1) * bins..BATCH * bins, 0);
+                first = r;
+                self.pairs(first, 1, blocks, bins);
             }
+            let slot = (r - first) * bins;
+            let (near, far) = self.products[slot..slot + 2 * bins].split_at(bins);
+            self.cross.clear();
+            self.cross.extend(
+                near.iter().zip(far).enumerate().map(
+                    |(k, (x, y))| {
+                        if k % 2 == 0 { x + y } else { x - y }
+                    },
+                ),
+            );
             // The DC and Nyquist bins of a real sequence's spectrum are real.
             self.cross[0].im = 0.0;
             self.cross[bins - 1].im = 0.0;
@@ -154,19 +170,53 @@ impl BlockLags {
         sum.finish()
     }
 
-    /// `next` = X_r = Σ_b conj(A_b)·A_{b+r} over the `blocks` spectra of `bins` bins (0 for
-    /// r ≥ blocks).
-    fn pairs(&mut self, r: usize, blocks: usize, bins: usize) {
-        self.next.clear();
-        self.next.resize(bins, Complex::new(0.0, 0.0));
-        for b in 0..blocks.saturating_sub(r) {
+    /// X_{first+s} = Σ_b conj(A_b)·A_{b+first+s} into slot s of `products`, s = `from`..BATCH
+    /// (0 beyond the last block). Block by block, so that the few spectra each block pairs
+    /// with are read from cache: lag block by lag block, every one of them streamed the
+    /// level's spectra (16 MB at 10⁶ coefficients) through memory again.
+    fn pairs(&mut self, first: usize, from: usize, blocks: usize, bins: usize) {
+        self.products[from * bins..].fill(Complex::new(0.0, 0.0));
+        for b in 0..blocks {
             let own = &self.spectra[b * bins..(b + 1) * bins];
-            let far = &self.spectra[(b + r) * bins..(b + r + 1) * bins];
-            for (acc, (a, c)) in self.next.iter_mut().zip(own.iter().zip(far)) {
-                *acc += a.conj() * c;
+            for s in from..BATCH {
+                let partner = b + first + s;
+                if partner >= blocks {
+                    break;
+                }
+                conj_multiply_add(
+                    &mut self.products[s * bins..(s + 1) * bins],
+                    own,
+                    &self.spectra[partner * bins..(partner + 1) * bins],
+                );
             }
         }
     }
+}
+
+/// acc_k += conj(a_k)·c_k.
+fn conj_multiply_add(acc: &mut [Complex<f64>], a: &[Complex<f64>], c: &[Complex<f64>]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked on the line above.
+        return unsafe { conj_multiply_add_avx2(acc, a, c) };
+    }
+    conj_multiply_add_kernel(acc, a, c);
+}
+
+#[inline(always)]
+fn conj_multiply_add_kernel(acc: &mut [Complex<f64>], a: &[Complex<f64>], c: &[Complex<f64>]) {
+    for (s, (x, y)) in acc.iter_mut().zip(a.iter().zip(c)) {
+        s.re += x.re * y.re + x.im * y.im;
+        s.im += x.re * y.im - x.im * y.re;
+    }
+}
+
+/// [`conj_multiply_add_kernel`] compiled for AVX2 (the multiply-adds are the cost of the
+/// coarse levels' lag blocks; no FMA: the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn conj_multiply_add_avx2(acc: &mut [Complex<f64>], a: &[Complex<f64>], c: &[Complex<f64>]) {
+    conj_multiply_add_kernel(acc, a, c);
 }
 
 #[cfg(test)]

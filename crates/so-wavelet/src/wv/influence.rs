@@ -76,6 +76,8 @@ impl ScaleInfluence {
         // on the tail [c, c + 12] where χ = c² (φ < 1e−31 beyond).
         let mut moments = vec![0.0; TERMS + 1];
         let mut second = 0.0;
+        // √n of the recurrence, once rather than twice per point and order.
+        let roots: Vec<f64> = (0..=TERMS).map(|n| (n as f64).sqrt()).collect();
         let mut integrate = |lo: f64, hi: f64| {
             let step = (hi - lo) / INTERVALS as f64;
             for i in 0..=INTERVALS {
@@ -94,7 +96,7 @@ impl ScaleInfluence {
                 let (mut prev, mut cur) = (1.0, z);
                 moments[0] += weight * x;
                 for n in 1..TERMS {
-                    let next = (z * cur - (n as f64).sqrt() * prev) / ((n + 1) as f64).sqrt();
+                    let next = (z * cur - roots[n] * prev) / roots[n + 1];
                     prev = cur;
                     cur = next;
                     if (n + 1) % 2 == 0 {

@@ -253,13 +253,18 @@ pub(crate) fn check_finite(x: &[f64]) -> Result<(), WaveletError> {
 pub fn wavelet_variance(x: &[f64], config: &WvConfig) -> Result<WvEstimate, WaveletError> {
     let levels = config.check(x.len())?;
     let n = x.len();
-    let mut classical = vec![0.0; levels];
-    wavelet_variance_into(&mut WvAccumulator::new(levels)?, x, &mut classical)?;
+    // Not for the robust estimate with its own intervals, which needs no classical ν̂.
+    let classical = || -> Result<Vec<f64>, WaveletError> {
+        let mut classical = vec![0.0; levels];
+        wavelet_variance_into(&mut WvAccumulator::new(levels)?, x, &mut classical)?;
+        Ok(classical)
+    };
     match (&config.robust, config.interval) {
         (None, IntervalKind::Eta3 | IntervalKind::Reference) => {
-            WvEstimate::from_classical(&classical, n, config.dt, config.alpha)
+            WvEstimate::from_classical(&classical()?, n, config.dt, config.alpha)
         }
         (None, IntervalKind::Gaussian) => {
+            let classical = classical()?;
             let mut plan = AhatPlan::new();
             let mut out = Vec::with_capacity(levels);
             for_each_level(x, levels, |j, w| {
@@ -299,6 +304,7 @@ pub fn wavelet_variance(x: &[f64], config: &WvConfig) -> Result<WvEstimate, Wave
             })
         }
         (Some(rc), _) => {
+            let classical = classical()?;
             let resolved = robust::ResolvedRobust::new(rc)?;
             let mut rob = Vec::with_capacity(levels);
             for_each_robust_level(x, levels, rc.despike, |_, w, excess| {

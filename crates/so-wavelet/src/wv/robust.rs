@@ -298,8 +298,23 @@ pub fn brent_fmin(mut a: f64, mut b: f64, f: impl Fn(f64) -> f64, tol: f64) -> f
 
 /// Sample variance with divisor M − 1 (two-pass, mean removed).
 fn sample_variance(y: &[f64]) -> f64 {
-    let mean = y.iter().sum::<f64>() / y.len() as f64;
-    y.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (y.len() as f64 - 1.0)
+    let mean = lane_sum(y, |v| v) / y.len() as f64;
+    lane_sum(y, |v| (v - mean).powi(2)) / (y.len() as f64 - 1.0)
+}
+
+/// Σ f(y_i) in eight interleaved partial sums. Why: a sequential sum waits on every add's
+/// latency (two such passes per level cost as much as the biweight's table); the lanes
+/// vectorise, and round no worse (each lane sums an eighth of the terms).
+fn lane_sum(y: &[f64], f: impl Fn(f64) -> f64) -> f64 {
+    let mut lanes = [0.0; 8];
+    let chunks = y.chunks_exact(8);
+    let tail: f64 = chunks.remainder().iter().map(|&v| f(v)).sum();
+    for chunk in chunks {
+        for (lane, &v) in lanes.iter_mut().zip(chunk) {
+            *lane += f(v);
+        }
+    }
+    lanes.iter().sum::<f64>() + tail
 }
 
 /// Biweight robust variance of `coefficients` with constant c, the reference convention:
@@ -315,8 +330,9 @@ pub fn biweight_scale(coefficients: &[f64], c: f64, tolerance: f64) -> f64 {
     let a = biweight_a(c);
     if coefficients.len() >= DIRECT_BELOW {
         // Long levels: every trial scale from one table of power sums (module `biweight_sums`).
-        let sums = BiweightSums::new(coefficients, sd, c);
-        return brent_fmin(0.0, 2.0, |s2| (sums.mean(s2) - a).powi(2), tolerance) * var;
+        return BiweightSums::with(coefficients, sd, c, |sums| {
+            brent_fmin(0.0, 2.0, |s2| (sums.mean(s2) - a).powi(2), tolerance)
+        }) * var;
     }
     // Standardise first and divide by s afterwards, in the reference's order of operations.
     let standardised: Vec<f64> = coefficients.iter().map(|y| y / sd).collect();
