@@ -18,6 +18,7 @@
 //! transformed once, each lag block costs one multiply-add per coefficient and one inverse
 //! FFT of 2B, and B ≤ [`MAX_BLOCK`] keeps every plan small.
 
+use rayon::prelude::*;
 use realfft::RealFftPlanner;
 use realfft::num_complex::Complex;
 
@@ -67,6 +68,9 @@ impl<K: Fn(f64) -> f64> LagSum<K> {
     }
 }
 
+/// Blocks per parallel task of the forward transforms.
+const PARALLEL_BLOCKS: usize = 16;
+
 /// Products X_r computed per sweep over the blocks (the sums of the finest levels stop in lag
 /// block 0, which needs X_0 and X_1, those of the coarser ones mostly by lag block 2).
 const BATCH: usize = 4;
@@ -114,14 +118,22 @@ impl BlockLags {
         self.input.resize(n, 0.0);
         let blocks = m.div_ceil(block);
         self.spectra.resize(blocks * bins, Complex::new(0.0, 0.0));
-        for (b, spectrum) in self.spectra.chunks_exact_mut(bins).enumerate() {
-            let values = &w[b * block..m.min((b + 1) * block)];
-            self.input[..values.len()].copy_from_slice(values);
-            self.input[values.len()..].fill(0.0);
-            forward
-                .process_with_scratch(&mut self.input, spectrum, &mut self.scratch)
-                .expect("buffer sizes come from the plan");
-        }
+        // Both cores: the blocks are independent, each task with its own buffers.
+        self.spectra
+            .par_chunks_exact_mut(bins)
+            .enumerate()
+            .with_min_len(PARALLEL_BLOCKS)
+            .for_each_init(
+                || (vec![0.0; n], vec![Complex::new(0.0, 0.0); scratch]),
+                |(input, scratch), (b, spectrum)| {
+                    let values = &w[b * block..m.min((b + 1) * block)];
+                    input[..values.len()].copy_from_slice(values);
+                    input[values.len()..].fill(0.0);
+                    forward
+                        .process_with_scratch(input, spectrum, scratch)
+                        .expect("buffer sizes come from the plan");
+                },
+            );
         let mut s0 = 0.0;
         // X_r = Σ_b conj(A_b)·A_{b+r}: the cross-spectrum of lag block r is X_r + (−1)^k·X_{r+1}.
         // `products` holds X_first..X_{first+BATCH−1}.
@@ -171,24 +183,44 @@ impl BlockLags {
     }
 
     /// X_{first+s} = Σ_b conj(A_b)·A_{b+first+s} into slot s of `products`, s = `from`..BATCH
-    /// (0 beyond the last block). Block by block, so that the few spectra each block pairs
-    /// with are read from cache: lag block by lag block, every one of them streamed the
-    /// level's spectra (16 MB at 10⁶ coefficients) through memory again.
+    /// (0 beyond the last block).
     fn pairs(&mut self, first: usize, from: usize, blocks: usize, bins: usize) {
-        self.products[from * bins..].fill(Complex::new(0.0, 0.0));
-        for b in 0..blocks {
-            let own = &self.spectra[b * bins..(b + 1) * bins];
-            for s in from..BATCH {
-                let partner = b + first + s;
-                if partner >= blocks {
-                    break;
-                }
-                conj_multiply_add(
-                    &mut self.products[s * bins..(s + 1) * bins],
-                    own,
-                    &self.spectra[partner * bins..(partner + 1) * bins],
-                );
+        let products = &mut self.products[from * bins..];
+        products.fill(Complex::new(0.0, 0.0));
+        // Both cores, each on half the bins of every slot.
+        let half = bins / 2;
+        let (mut low, mut high): (Vec<_>, Vec<_>) = products
+            .chunks_exact_mut(bins)
+            .map(|slot| slot.split_at_mut(half))
+            .unzip();
+        let spectra = &self.spectra;
+        rayon::join(
+            || pair_range(&mut low, spectra, 0..half, first + from, blocks, bins),
+            || pair_range(&mut high, spectra, half..bins, first + from, blocks, bins),
+        );
+    }
+}
+
+/// `slots[s]` += Σ_b conj(A_b)·A_{b+r0+s} over the bins `range` (0 beyond the last block).
+/// Block by block, so that the few spectra each block pairs with are read from cache: lag
+/// block by lag block, every one of them streamed the level's spectra (16 MB at 10⁶
+/// coefficients) through memory again.
+fn pair_range(
+    slots: &mut [&mut [Complex<f64>]],
+    spectra: &[Complex<f64>],
+    range: std::ops::Range<usize>,
+    r0: usize,
+    blocks: usize,
+    bins: usize,
+) {
+    for b in 0..blocks {
+        let own = &spectra[b * bins..][range.clone()];
+        for (s, slot) in slots.iter_mut().enumerate() {
+            let partner = b + r0 + s;
+            if partner >= blocks {
+                break;
             }
+            conj_multiply_add(slot, own, &spectra[partner * bins..][range.clone()]);
         }
     }
 }
