@@ -1,7 +1,8 @@
 //! Haar wavelet variance throughput (docs/theory.md §4.6): all default levels of N samples with the
 //! in-memory engine vs one plain summation pass over the same slice (the yardstick:
-//! ≤ 3×), the streaming accumulator fed in 64 Ki chunks, the robust estimate, the
-//! covariance matrix and the classical-against-robust contamination check.
+//! ≤ 3×), the streaming accumulator fed in 64 Ki chunks, the robust estimate (with and without
+//! its EDF's lag sums), the covariance matrix and the classical-against-robust contamination
+//! check.
 //!
 //! Default N = 1e7 keeps the run short; `WV_BENCH_N=100000000 cargo bench -p so-wavelet --bench wv`
 //! reproduces the 1e8 figure of the report.
@@ -21,7 +22,7 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group};
 use so_wavelet::wv::{
-    RobustConfig, WvAccumulator, WvConfig, compare_classical_robust, default_levels,
+    IntervalKind, RobustConfig, WvAccumulator, WvConfig, compare_classical_robust, default_levels,
     wavelet_variance, wavelet_variance_into, wv_covariance,
 };
 use std::hint::black_box;
@@ -107,6 +108,15 @@ fn robust_and_covariance(c: &mut Criterion) {
     };
     group.bench_function("robust_biweight", |b| {
         b.iter(|| wavelet_variance(black_box(&x), &robust).unwrap())
+    });
+    // The peers' intervals need no lag sums: the difference to the above is the robust EDF's
+    // cost (the blocked lag sums of `wv::block_lags`).
+    let reference_intervals = WvConfig {
+        interval: IntervalKind::Reference,
+        ..robust
+    };
+    group.bench_function("robust_biweight_without_edf", |b| {
+        b.iter(|| wavelet_variance(black_box(&x), &reference_intervals).unwrap())
     });
     group.bench_function("covariance", |b| {
         b.iter(|| wv_covariance(black_box(&x), default_levels(n)).unwrap())

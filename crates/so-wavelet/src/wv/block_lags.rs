@@ -21,6 +21,7 @@
 use rayon::prelude::*;
 use realfft::RealFftPlanner;
 use realfft::num_complex::Complex;
+use std::ops::Range;
 
 /// Smallest block (shorter FFTs cost more per coefficient than they save).
 const MIN_BLOCK: usize = 512;
@@ -71,8 +72,8 @@ impl<K: Fn(f64) -> f64> LagSum<K> {
 /// Blocks per parallel task of the forward transforms.
 const PARALLEL_BLOCKS: usize = 16;
 
-/// Products X_r computed per sweep over the blocks (the sums of the finest levels stop in lag
-/// block 0, which needs X_0 and X_1, those of the coarser ones mostly by lag block 2).
+/// Products X_r computed per sweep over the blocks after the first (X_0, X_1): the sums of
+/// the coarser levels mostly stop by lag block 2.
 const BATCH: usize = 4;
 
 /// Reusable plans and buffers of the blocked lag sums.
@@ -136,18 +137,18 @@ impl BlockLags {
             );
         let mut s0 = 0.0;
         // X_r = Σ_b conj(A_b)·A_{b+r}: the cross-spectrum of lag block r is X_r + (−1)^k·X_{r+1}.
-        // `products` holds X_first..X_{first+BATCH−1}.
-        let mut first = 0;
+        // `products` holds X_first..X_{first+held−1}: first X_0, X_1 (the finest levels' sums
+        // stop in lag block 0), then BATCH at a time.
+        let (mut first, mut held) = (0, 2);
         self.products.clear();
         self.products.resize(BATCH * bins, Complex::new(0.0, 0.0));
-        self.pairs(first, 0, blocks, bins);
+        self.pairs(first, 0..held, blocks, bins);
         for r in 0..blocks {
-            if r + 1 == first + BATCH {
+            if r + 1 == first + held {
                 // X_r, the batch's last, is the next batch's first.
-                self.products
-                    .copy_within((BATCH - 1) * bins..BATCH * bins, 0);
-                first = r;
-                self.pairs(first, 1, blocks, bins);
+                self.products.copy_within((held - 1) * bins..held * bins, 0);
+                (first, held) = (r, BATCH);
+                self.pairs(first, 1..held, blocks, bins);
             }
             let slot = (r - first) * bins;
             let (near, far) = self.products[slot..slot + 2 * bins].split_at(bins);
@@ -182,10 +183,11 @@ impl BlockLags {
         sum.finish()
     }
 
-    /// X_{first+s} = Σ_b conj(A_b)·A_{b+first+s} into slot s of `products`, s = `from`..BATCH
+    /// X_{first+s} = Σ_b conj(A_b)·A_{b+first+s} into slot s of `products`, s ∈ `slots`
     /// (0 beyond the last block).
-    fn pairs(&mut self, first: usize, from: usize, blocks: usize, bins: usize) {
-        let products = &mut self.products[from * bins..];
+    fn pairs(&mut self, first: usize, slots: Range<usize>, blocks: usize, bins: usize) {
+        let from = slots.start;
+        let products = &mut self.products[from * bins..slots.end * bins];
         products.fill(Complex::new(0.0, 0.0));
         // Both cores, each on half the bins of every slot.
         let half = bins / 2;
@@ -208,7 +210,7 @@ impl BlockLags {
 fn pair_range(
     slots: &mut [&mut [Complex<f64>]],
     spectra: &[Complex<f64>],
-    range: std::ops::Range<usize>,
+    range: Range<usize>,
     r0: usize,
     blocks: usize,
     bins: usize,
