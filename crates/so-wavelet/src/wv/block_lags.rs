@@ -18,9 +18,8 @@
 //! transformed once, each lag block costs one multiply-add per coefficient and one inverse
 //! FFT of 2B, and B ≤ [`MAX_BLOCK`] keeps every plan small.
 
-use rayon::prelude::*;
-use realfft::RealFftPlanner;
 use realfft::num_complex::Complex;
+use realfft::{RealFftPlanner, RealToComplex};
 use std::ops::Range;
 
 /// Smallest block (shorter FFTs cost more per coefficient than they save).
@@ -69,9 +68,6 @@ impl<K: Fn(f64) -> f64> LagSum<K> {
     }
 }
 
-/// Blocks per parallel task of the forward transforms.
-const PARALLEL_BLOCKS: usize = 16;
-
 /// Products X_r computed per sweep over the blocks after the first (X_0, X_1): the sums of
 /// the coarser levels mostly stop by lag block 2.
 const BATCH: usize = 4;
@@ -119,30 +115,34 @@ impl BlockLags {
         self.input.resize(n, 0.0);
         let blocks = m.div_ceil(block);
         self.spectra.resize(blocks * bins, Complex::new(0.0, 0.0));
-        // Both cores: the blocks are independent, each task with its own buffers.
-        self.spectra
-            .par_chunks_exact_mut(bins)
-            .enumerate()
-            .with_min_len(PARALLEL_BLOCKS)
-            .for_each_init(
-                || (vec![0.0; n], vec![Complex::new(0.0, 0.0); scratch]),
-                |(input, scratch), (b, spectrum)| {
-                    let values = &w[b * block..m.min((b + 1) * block)];
-                    input[..values.len()].copy_from_slice(values);
-                    input[values.len()..].fill(0.0);
-                    forward
-                        .process_with_scratch(input, spectrum, scratch)
-                        .expect("buffer sizes come from the plan");
-                },
-            );
+        self.products.clear();
+        self.products.resize(BATCH * bins, Complex::new(0.0, 0.0));
+        // The transforms, and with them X_0 and X_1 while each block and its predecessor are
+        // in cache: both cores, on either half of the blocks (a fixed split: the same sums
+        // whatever the scheduling), the pair across the split added after.
+        let split = blocks / 2;
+        let (low, high) = self.spectra.split_at_mut(split * bins);
+        let transform = |spectra: &mut [Complex<f64>], start: usize| {
+            transform_blocks(w, start, block, &*forward, spectra)
+        };
+        let ((low0, low1), (high0, high1)) =
+            rayon::join(|| transform(low, 0), || transform(high, split));
+        let (x0, x1) = self.products.split_at_mut(bins);
+        for (k, x) in x0.iter_mut().enumerate() {
+            *x = low0[k] + high0[k];
+        }
+        for (k, x) in x1[..bins].iter_mut().enumerate() {
+            *x = low1[k] + high1[k];
+        }
+        if split > 0 {
+            let (own, next) = self.spectra[(split - 1) * bins..(split + 1) * bins].split_at(bins);
+            conj_multiply_add(&mut x1[..bins], own, next);
+        }
         let mut s0 = 0.0;
         // X_r = Σ_b conj(A_b)·A_{b+r}: the cross-spectrum of lag block r is X_r + (−1)^k·X_{r+1}.
         // `products` holds X_first..X_{first+held−1}: first X_0, X_1 (the finest levels' sums
         // stop in lag block 0), then BATCH at a time.
         let (mut first, mut held) = (0, 2);
-        self.products.clear();
-        self.products.resize(BATCH * bins, Complex::new(0.0, 0.0));
-        self.pairs(first, 0..held, blocks, bins);
         for r in 0..blocks {
             if r + 1 == first + held {
                 // X_r, the batch's last, is the next batch's first.
@@ -201,6 +201,40 @@ impl BlockLags {
             || pair_range(&mut high, spectra, half..bins, first + from, blocks, bins),
         );
     }
+}
+
+/// The spectra of the blocks `start`, `start` + 1, … of `w` (blocks of `block`, zero-padded to
+/// 2·`block`) into `spectra`, and their parts of X_0 = Σ_b |A_b|² and X_1 = Σ_b conj(A_b)·A_{b+1}
+/// (the pairs within them).
+fn transform_blocks(
+    w: &[f64],
+    start: usize,
+    block: usize,
+    forward: &dyn RealToComplex<f64>,
+    spectra: &mut [Complex<f64>],
+) -> (Vec<Complex<f64>>, Vec<Complex<f64>>) {
+    let bins = block + 1;
+    let mut input = vec![0.0; 2 * block];
+    let mut scratch = vec![Complex::new(0.0, 0.0); forward.get_scratch_len()];
+    let (mut x0, mut x1) = (
+        vec![Complex::new(0.0, 0.0); bins],
+        vec![Complex::new(0.0, 0.0); bins],
+    );
+    for (i, b) in (start..).enumerate().take(spectra.len() / bins) {
+        let values = &w[b * block..w.len().min((b + 1) * block)];
+        input[..values.len()].copy_from_slice(values);
+        input[values.len()..].fill(0.0);
+        let (done, rest) = spectra.split_at_mut(i * bins);
+        let spectrum = &mut rest[..bins];
+        forward
+            .process_with_scratch(&mut input, spectrum, &mut scratch)
+            .expect("buffer sizes come from the plan");
+        conj_multiply_add(&mut x0, spectrum, spectrum);
+        if i > 0 {
+            conj_multiply_add(&mut x1, &done[(i - 1) * bins..], spectrum);
+        }
+    }
+    (x0, x1)
 }
 
 /// `slots[s]` += Σ_b conj(A_b)·A_{b+r0+s} over the bins `range` (0 beyond the last block).
