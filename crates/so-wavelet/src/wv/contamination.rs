@@ -44,7 +44,7 @@ use super::coefficients::for_each_level_decimated;
 use super::eta3;
 use super::influence::ScaleInfluence;
 use super::interval::{AhatPlan, normal_quantile};
-use super::robust::{ResolvedRobust, RobustConfig};
+use super::robust::{ResolvedRobust, RobustConfig, lane_sum};
 use crate::WaveletError;
 
 /// Smallest η3 of a compared level. Why not 16: on clean records (Monte Carlo below, 400
@@ -153,7 +153,7 @@ pub(crate) fn compare_decimated(
         super::check_finite(x)?;
     } else {
         for_each_level_decimated(x, compared, density.per_width, |j, stride, w| {
-            let classical = w.iter().map(|v| v * v).sum::<f64>() / w.len() as f64;
+            let classical = lane_sum(w, |v| v * v) / w.len() as f64;
             out.push(compare(j, stride, classical, w));
             Ok(())
         })?;

@@ -52,14 +52,17 @@ const MAX_RUN: usize = 3;
 /// 1/Φ⁻¹(3/4): MAD/this estimates a Gaussian sd.
 const MAD_TO_SD: f64 = 1.482_602_218_505_602;
 
-/// 1.4826·median of `magnitudes` (absolute values): a Gaussian sd that resists up to half of
+/// 1.4826·median of `magnitudes` (absolute values, collected into `buffer`, reused: each
+/// fresh buffer of N values cost its page faults): a Gaussian sd that resists up to half of
 /// them contaminated; 0 for none.
-fn mad_sd(mut magnitudes: Vec<f64>) -> f64 {
-    if magnitudes.is_empty() {
+fn mad_sd(buffer: &mut Vec<f64>, magnitudes: impl Iterator<Item = f64>) -> f64 {
+    buffer.clear();
+    buffer.extend(magnitudes);
+    if buffer.is_empty() {
         return 0.0;
     }
-    let middle = magnitudes.len() / 2;
-    let (_, median, _) = magnitudes.select_nth_unstable_by(middle, f64::total_cmp);
+    let middle = buffer.len() / 2;
+    let (_, median, _) = buffer.select_nth_unstable_by(middle, f64::total_cmp);
     MAD_TO_SD * *median
 }
 
@@ -120,22 +123,29 @@ pub(crate) fn despike(x: &[f64], w: &[f64]) -> Option<Despiked> {
     if x.len() < 3 {
         return None;
     }
-    let first = flag(w, THRESHOLD * mad_sd(w.iter().map(|v| v.abs()).collect()))?;
+    let mut buffer = Vec::with_capacity(x.len());
+    let first = flag(
+        w,
+        THRESHOLD * mad_sd(&mut buffer, w.iter().map(|v| v.abs())),
+    )?;
     let untouched = w
         .iter()
         .enumerate()
         .filter(|&(i, _)| !(first[i] || first[i + 1]))
-        .map(|(_, v)| v.abs())
-        .collect();
-    let mut flagged = flag(w, THRESHOLD * mad_sd(untouched)).unwrap_or_default();
+        .map(|(_, v)| v.abs());
+    let mut flagged = flag(w, THRESHOLD * mad_sd(&mut buffer, untouched)).unwrap_or_default();
     flagged.resize(x.len(), false);
     flagged.iter_mut().zip(&first).for_each(|(f, &g)| *f |= g);
-    let (series, runs) = interpolate(x, &flagged);
-    let curvature = (1..x.len() - 1)
-        .filter(|&u| !(flagged[u - 1] || flagged[u] || flagged[u + 1]))
-        .map(|u| (x[u] - 0.5 * (x[u - 1] + x[u + 1])).abs())
-        .collect();
-    let white_variance = mad_sd(curvature).powi(2) / 1.5;
+    // Two cores: the interpolation and the white level read the flags and the record only.
+    let ((series, runs), white_variance) = rayon::join(
+        || interpolate(x, &flagged),
+        || {
+            let curvature = (1..x.len() - 1)
+                .filter(|&u| !(flagged[u - 1] || flagged[u] || flagged[u + 1]))
+                .map(|u| (x[u] - 0.5 * (x[u - 1] + x[u + 1])).abs());
+            mad_sd(&mut buffer, curvature).powi(2) / 1.5
+        },
+    );
     Some(Despiked {
         flagged,
         series,

@@ -305,7 +305,7 @@ fn sample_variance(y: &[f64]) -> f64 {
 /// Σ f(y_i) in eight interleaved partial sums. Why: a sequential sum waits on every add's
 /// latency (two such passes per level cost as much as the biweight's table); the lanes
 /// vectorise, and round no worse (each lane sums an eighth of the terms).
-fn lane_sum(y: &[f64], f: impl Fn(f64) -> f64) -> f64 {
+pub(crate) fn lane_sum(y: &[f64], f: impl Fn(f64) -> f64) -> f64 {
     let mut lanes = [0.0; 8];
     let chunks = y.chunks_exact(8);
     let tail: f64 = chunks.remainder().iter().map(|&v| f(v)).sum();
