@@ -412,7 +412,7 @@ pub fn to_phase_into(
 }
 
 /// Buffers from this many bytes on are asked for transparent huge pages.
-const HUGE_MIN_BYTES: usize = 8 << 20;
+const HUGE_MIN_BYTES: usize = 4 << 20;
 
 /// A zeroed buffer of `len` points for a whole-record series (phase, averaging pyramid).
 ///
@@ -432,11 +432,11 @@ pub(crate) fn zeroed_buffer(len: usize) -> Vec<f64> {
     v
 }
 
-/// An empty vector with room for `len` points, advised like [`zeroed_buffer`], for a
+/// An empty vector with room for `len` values, advised like [`zeroed_buffer`], for a
 /// series written once by `extend` (no zeroing pass first).
-pub(crate) fn huge_buffer(len: usize) -> Vec<f64> {
-    let mut v: Vec<f64> = Vec::with_capacity(len);
-    let bytes = len * std::mem::size_of::<f64>();
+pub(crate) fn huge_buffer<T>(len: usize) -> Vec<T> {
+    let mut v: Vec<T> = Vec::with_capacity(len);
+    let bytes = len * std::mem::size_of::<T>();
     if bytes >= HUGE_MIN_BYTES {
         advise_huge_pages(v.as_mut_ptr().cast(), bytes);
     }

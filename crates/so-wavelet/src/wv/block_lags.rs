@@ -18,6 +18,7 @@
 //! transformed once, each lag block costs one multiply-add per coefficient and one inverse
 //! FFT of 2B, and B ≤ [`MAX_BLOCK`] keeps every plan small.
 
+use crate::allan::phase::huge_buffer;
 use realfft::num_complex::Complex;
 use realfft::{RealFftPlanner, RealToComplex};
 use std::ops::Range;
@@ -114,6 +115,10 @@ impl BlockLags {
         self.scratch.resize(scratch, Complex::new(0.0, 0.0));
         self.input.resize(n, 0.0);
         let blocks = m.div_ceil(block);
+        if self.spectra.capacity() < blocks * bins {
+            // Huge pages: 16 MB of fresh 4 KiB pages at 10⁶ coefficients cost ~12 ms to fault in.
+            self.spectra = huge_buffer(blocks * bins);
+        }
         self.spectra.resize(blocks * bins, Complex::new(0.0, 0.0));
         self.products.clear();
         self.products.resize(BATCH * bins, Complex::new(0.0, 0.0));

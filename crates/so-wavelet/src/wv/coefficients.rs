@@ -54,8 +54,10 @@ where
     super::check_finite(x)?;
     let shift = x[0];
     // v holds V_{j−1} at every `grid`-th of its valid times (0-based t ≥ 2^(j−1) − 1).
-    let mut v: Vec<f64> = x.iter().map(|&s| s - shift).collect();
-    let mut w = vec![0.0; v.len()];
+    // Huge pages: fresh 4 KiB pages of the two length-N buffers cost ~3 µs each to fault in.
+    let mut v = crate::allan::phase::huge_buffer(x.len());
+    v.extend(x.iter().map(|&s| s - shift));
+    let mut w = crate::allan::phase::zeroed_buffer(v.len());
     let mut grid = 1;
     for j in 1..=levels {
         let stride = ((1usize << j) / per_width).max(1);

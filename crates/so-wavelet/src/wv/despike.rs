@@ -34,6 +34,8 @@
 //! spike-free with probability 0.95^(2^j), 0.04 at j = 6 and 1e−6 at j = 8, so the levels that
 //! carry a random walk or a bias instability would have no coefficients left.
 
+use crate::allan::phase::huge_buffer;
+
 /// Threshold in units of σ̂_1. A false flag needs two level-1 coefficients beyond it with
 /// opposite signs; for white noise (lag-1 correlation −½) that is ≈ 7e−6 per sample at 3.5,
 /// while a 10σ spike (7.1 coefficient sd) is flagged with probability ≈ 0.998 even with σ̂_1
@@ -123,7 +125,7 @@ pub(crate) fn despike(x: &[f64], w: &[f64]) -> Option<Despiked> {
     if x.len() < 3 {
         return None;
     }
-    let mut buffer = Vec::with_capacity(x.len());
+    let mut buffer = huge_buffer(x.len());
     let first = flag(
         w,
         THRESHOLD * mad_sd(&mut buffer, w.iter().map(|v| v.abs())),
@@ -157,7 +159,8 @@ pub(crate) fn despike(x: &[f64], w: &[f64]) -> Option<Despiked> {
 /// `x` with each run of `flagged` samples replaced by the straight line between its unflagged
 /// neighbours (the first and last samples must be unflagged), and the runs `start..end`.
 fn interpolate(x: &[f64], flagged: &[bool]) -> (Vec<f64>, Vec<(usize, usize)>) {
-    let mut series = x.to_vec();
+    let mut series = huge_buffer(x.len());
+    series.extend_from_slice(x);
     let mut runs = Vec::new();
     let mut u = 1;
     while u + 1 < x.len() {
@@ -196,6 +199,9 @@ impl Despiked {
         let width = 1usize << j;
         let mut spikes_in_window = self.flagged[..width - 1].iter().filter(|&&f| f).count();
         kept.clear();
+        if kept.capacity() < w.len() {
+            *kept = huge_buffer(w.len());
+        }
         for (i, &v) in w.iter().enumerate() {
             spikes_in_window += usize::from(self.flagged[i + width - 1]);
             if spikes_in_window == 0 {
