@@ -270,7 +270,7 @@ const DIRECT_SUPPORT: usize = 4;
 
 /// Lags beyond the support computed directly: beyond the support the coefficients of a
 /// short-memory level are uncorrelated, and 16 consecutive |ρ̂| ≥ 2/√M by chance have
-/// probability ≈ 0.05^16; otherwise the FFT takes over.
+/// probability ≈ 0.05^16; otherwise the blocked sums take over.
 const DIRECT_EXTRA: usize = 16;
 
 /// ρ̂_0..ρ̂_`lags` of `w` into `out` by direct sums (not demeaned, as Â), blocked in t so that
@@ -364,8 +364,8 @@ mod tests {
 
     #[test]
     fn the_lag_sums_are_those_of_all_lags() {
-        // A white series (stops right after the support, direct sums at j ≤ 5) and a
-        // smoothed one whose correlation outlasts the support (the FFT takes over): the sum
+        // A white series (stops right after the support, direct sums at j = 1) and a
+        // smoothed one whose correlation outlasts the support (the blocked sums): the sum
         // from the partial autocorrelations equals the one over all M lags.
         let white: Vec<f64> = (0..5000u64)
             .map(|k| ((k * 2_654_435_761) % 10_007) as f64 / 10_007.0 - 0.5)
