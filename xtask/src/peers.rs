@@ -331,6 +331,22 @@ fn rows(root: &Path, so: &Path, dir: &Path, full: bool) -> Result<Vec<Row>> {
             input: "ar1wn_1e6.f64".into(),
             goal: "≥ 50×, ≤ 0.19 s".into(),
         },
+        // The peer's computation: the same estimator with R's intervals (the default η3
+        // intervals need the robust ψ-series' lag sums, which R does not compute).
+        Row {
+            work: "robust WV, N = 10⁶, R's intervals (`--interval reference`)".into(),
+            peer: quoted("robust_1e6"),
+            so: strings(&[
+                "wv",
+                "-q",
+                "--robust",
+                "--interval",
+                "reference",
+                "ar1wn_1e6.f64",
+            ]),
+            input: "ar1wn_1e6.f64".into(),
+            goal: "(like for like)".into(),
+        },
         Row {
             work: "overlapping ADEV octave, N = 10⁷".into(),
             peer: script("allantools `oadev`", "oadev.py"),
@@ -384,8 +400,9 @@ fn rows(root: &Path, so: &Path, dir: &Path, full: bool) -> Result<Vec<Row>> {
         },
     ];
     if root.join(SO_PY_HOOK).exists() {
+        // After the ADEV row it is measured against.
         rows.insert(
-            5,
+            6,
             Row {
                 work: "overlapping ADEV octave, N = 10⁷, in one Python process: \
                        `sensor_orientation.allantools.oadev`"
