@@ -130,9 +130,9 @@ fn ar1_eps_dyadic<const DERIVATIVE: bool>(
 }
 
 /// AR1(φ, σ²) at m = 2^l, l = 0..`levels`: `f(l, AV, ∂/∂φ, ∂/∂σ²)` (as [`ar1`] per level);
-/// with `DERIVATIVE` false only the AV (the derivatives passed as 0), for λ = −ln φ ≥
-/// [`F64_FORM_FROM_RATE`] from the f64 form [`ar1_unit_av`] (within 3e−15 of the double-double
-/// one).
+/// with `DERIVATIVE` false only the AV (the derivatives passed as 0), for λ = −ln φ ≥ 1e−6
+/// from a cancellation-free f64 form, m²(1 − φ)²AV/γ(0) = e^(−λ)·[2m(sinh λ − λ) + G(mλ)],
+/// G(u) = 2u − 3 + 4e^(−u) − e^(−2u) (within 3e−15 of the double-double one).
 pub fn ar1_dyadic<const DERIVATIVE: bool>(
     phi: f64,
     sigma2: f64,
@@ -224,8 +224,8 @@ fn excess_series_over_u2(u: f64) -> f64 {
 }
 
 /// GM(β, σ²) at Δt and m = 2^l, l = 0..`levels`: `f(l, AV, ∂/∂β, ∂/∂σ²)` (as [`gm`] per
-/// level); with `DERIVATIVE` false only the AV, from the f64 form [`ar1_unit_av`] at λ = βΔt
-/// ≥ [`F64_FORM_FROM_RATE`].
+/// level); with `DERIVATIVE` false only the AV, from the f64 form of [`ar1_dyadic`] at
+/// λ = βΔt ≥ 1e−6.
 pub fn gm_dyadic<const DERIVATIVE: bool>(
     beta: f64,
     sigma2: f64,
