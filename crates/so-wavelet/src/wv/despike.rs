@@ -93,8 +93,6 @@ fn flag(w: &[f64], threshold: f64) -> Option<Vec<bool>> {
 
 /// The spikes of one record and the series with them interpolated.
 pub(crate) struct Despiked {
-    /// `flagged[u]`: sample u was a spike.
-    pub flagged: Vec<bool>,
     /// The series with each run of flagged samples replaced by a straight line.
     pub series: Vec<f64>,
     /// The runs of flagged samples, `start..end` (anchors `start − 1` and `end` unflagged).
@@ -149,7 +147,6 @@ pub(crate) fn despike(x: &[f64], w: &[f64]) -> Option<Despiked> {
         },
     );
     Some(Despiked {
-        flagged,
         series,
         runs,
         white_variance,
@@ -195,19 +192,30 @@ impl Despiked {
 
     /// [`Self::clean_coefficients`] into `kept` (reused across levels: one allocation of M
     /// values per record instead of one per level); false when fewer than half are left.
+    ///
+    /// A run of flagged samples `start..end` touches the coefficients i ∈ [start + 1 − 2^j,
+    /// end − 1]; the stretches between those ranges are copied whole (the runs are few, a
+    /// test per coefficient cost a pass over the level).
     pub fn clean_coefficients_into(&self, w: &[f64], j: usize, kept: &mut Vec<f64>) -> bool {
         let width = 1usize << j;
-        let mut spikes_in_window = self.flagged[..width - 1].iter().filter(|&&f| f).count();
         kept.clear();
         if kept.capacity() < w.len() {
             *kept = huge_buffer(w.len());
         }
-        for (i, &v) in w.iter().enumerate() {
-            spikes_in_window += usize::from(self.flagged[i + width - 1]);
-            if spikes_in_window == 0 {
-                kept.push(v);
+        // The first coefficient not yet copied or dropped.
+        let mut next = 0;
+        for &(start, end) in &self.runs {
+            let first_touched = (start + 1).saturating_sub(width);
+            if first_touched >= w.len() {
+                break;
             }
-            spikes_in_window -= usize::from(self.flagged[i]);
+            if first_touched > next {
+                kept.extend_from_slice(&w[next..first_touched]);
+            }
+            next = next.max(end.min(w.len()));
+        }
+        if next < w.len() {
+            kept.extend_from_slice(&w[next..]);
         }
         2 * kept.len() >= w.len()
     }
@@ -286,6 +294,41 @@ fn haar_sign_products(k: usize, l: usize, m: usize, count: usize) -> f64 {
 
 #[cfg(test)]
 mod tests {
+
+    /// The coefficients whose window [i, i + 2^j − 1] holds no flagged sample, one test each.
+    fn clean_by_window(flagged: &[bool], w: &[f64], j: usize) -> Vec<f64> {
+        let width = 1usize << j;
+        w.iter()
+            .enumerate()
+            .filter(|&(i, _)| !flagged[i..i + width].contains(&true))
+            .map(|(_, &v)| v)
+            .collect()
+    }
+
+    #[test]
+    fn clean_coefficients_are_those_whose_window_holds_no_flag() {
+        // Runs of one to three flags, isolated, adjacent to each other's windows and near
+        // both ends, at every level up to a window longer than the gaps.
+        let n = 600;
+        let x: Vec<f64> = (0..n).map(|i| ((i * 37 % 101) as f64).sin()).collect();
+        let mut flagged = vec![false; n];
+        for f in [1usize, 2, 40, 41, 42, 44, 300, 301, 450, 597, 598] {
+            flagged[f] = true;
+        }
+        let (series, runs) = interpolate(&x, &flagged);
+        let d = Despiked {
+            series,
+            runs,
+            white_variance: 1.0,
+        };
+        for j in 1..=7 {
+            let width = 1usize << j;
+            let w: Vec<f64> = (0..=n - width).map(|i| i as f64).collect();
+            let mut kept = Vec::new();
+            d.clean_coefficients_into(&w, j, &mut kept);
+            assert_eq!(kept, clean_by_window(&flagged, &w, j), "level {j}");
+        }
+    }
     use super::*;
 
     fn level1(x: &[f64]) -> Vec<f64> {
@@ -306,7 +349,8 @@ mod tests {
         }
         let w = level1(&x);
         let d = despike(&x, &w).unwrap();
-        assert_eq!(d.flagged.iter().filter(|&&f| f).count(), 3);
+        // Samples 10 and 20..22 flagged, in two runs.
+        assert_eq!(d.runs, [(10, 11), (20, 22)]);
         let y = &d.series;
         assert!((y[10] - 0.5 * (clean[9] + clean[11])).abs() < 1e-12);
         assert!((y[20] - (clean[19] + (clean[22] - clean[19]) / 3.0)).abs() < 1e-12);
@@ -320,10 +364,14 @@ mod tests {
             d.clean_coefficients(&w2, 2).unwrap().len(),
             w2.len() - 4 - 5
         );
+        // Every third sample flagged (its runs as `interpolate` finds them).
+        let dense_flags: Vec<bool> = (0..x.len())
+            .map(|u| u % 3 == 1 && u + 1 < x.len())
+            .collect();
+        let (dense_series, dense_runs) = interpolate(&x, &dense_flags);
         let dense = Despiked {
-            flagged: (0..x.len()).map(|u| u % 3 == 1).collect(),
-            series: x.clone(),
-            runs: Vec::new(),
+            series: dense_series,
+            runs: dense_runs,
             white_variance: 0.0,
         };
         assert!(dense.clean_coefficients(&w2, 2).is_none());
@@ -346,7 +394,6 @@ mod tests {
         let x: Vec<f64> = (0..n).map(|k| ((k * 37) % 11) as f64).collect();
         let (series, runs) = interpolate(&x, &flagged);
         let d = Despiked {
-            flagged: flagged.clone(),
             series,
             runs,
             white_variance: 1.7,
