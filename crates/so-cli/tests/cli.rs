@@ -887,8 +887,10 @@ fn analyze_adds_a_resonator_to_the_default_largest_model_for_a_spectral_line_onl
         dir.to_str().unwrap(),
     ]);
     ok(&run);
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let summary_of = |dir: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+    };
+    let summary = summary_of(&dir);
     let channels = &summary["channels"];
     assert_eq!(summary["max_model"], "QN+WN+RW+DR+2*GM");
     assert_eq!(channels["line"]["max_model"], "QN+WN+RW+DR+2*GM+AR(2)");
@@ -913,7 +915,5 @@ fn analyze_adds_a_resonator_to_the_default_largest_model_for_a_spectral_line_onl
         dir.to_str().unwrap(),
     ]);
     ok(&explicit);
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(summary["channels"]["line"]["max_model"], "WN+RW");
+    assert_eq!(summary_of(&dir)["channels"]["line"]["max_model"], "WN+RW");
 }

@@ -19,7 +19,7 @@ const PIECE_SPAN: f64 = 4.0;
 const PIECE_NODES: usize = 32;
 
 /// Shortest piece (a power of two) summed by the piece rule; shorter ones term by term.
-pub(crate) const MIN_PIECE_LOG2: u32 = 7;
+const MIN_PIECE_LOG2: u32 = 7;
 
 /// log2 of the piece length for an exponential factor of decay rate `rate` (per integer):
 /// 2^⌊log2(2·[`PIECE_SPAN`]/rate)⌋; `None` when that is below 2^[`MIN_PIECE_LOG2`].

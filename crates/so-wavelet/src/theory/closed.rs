@@ -139,18 +139,20 @@ pub fn ar1_dyadic<const DERIVATIVE: bool>(
     levels: usize,
     mut f: impl FnMut(usize, f64, f64, f64),
 ) {
-    // 1 − φ is exact for φ ≥ 1/2 (Sterbenz), so λ keeps its digits as φ → 1.
-    let rate = if phi >= 0.5 {
-        -(-(1.0 - phi)).ln_1p()
-    } else {
-        -phi.ln()
-    };
-    if !DERIVATIVE && phi > 0.0 && rate >= F64_FORM_FROM_RATE {
-        let gamma0 = sigma2 / (-(-2.0 * rate).exp_m1());
-        for l in 0..levels {
-            f(l, gamma0 * ar1_unit_av(rate, (1u64 << l) as f64), 0.0, 0.0);
+    if !DERIVATIVE && phi > 0.0 {
+        // 1 − φ is exact for φ ≥ 1/2 (Sterbenz), so λ keeps its digits as φ → 1.
+        let rate = if phi >= 0.5 {
+            -(-(1.0 - phi)).ln_1p()
+        } else {
+            -phi.ln()
+        };
+        if rate >= F64_FORM_FROM_RATE {
+            let gamma0 = sigma2 / (-(-2.0 * rate).exp_m1());
+            for l in 0..levels {
+                f(l, gamma0 * ar1_unit_av(rate, (1u64 << l) as f64), 0.0, 0.0);
+            }
+            return;
         }
-        return;
     }
     ar1_eps_dyadic::<DERIVATIVE>(Dd::from(1.0) - Dd::from(phi), sigma2, levels, f);
 }

@@ -147,18 +147,9 @@ pub fn wv_theoretical(process: &Process, levels: usize, dt: f64) -> Result<Vec<f
             None => wv_generic(process, levels, dt),
         },
         Process::Arma(_) => wv_generic(process, levels, dt),
-        Process::Ar1(p) => {
+        Process::Ar1(_) | Process::GaussMarkov(_) => {
             let mut nu = vec![0.0; levels];
-            closed::ar1_dyadic::<false>(p.phi(), p.sigma2(), levels, |l, av, _, _| {
-                nu[l] = 0.5 * av;
-            });
-            Ok(nu)
-        }
-        Process::GaussMarkov(p) => {
-            let mut nu = vec![0.0; levels];
-            closed::gm_dyadic::<false>(p.beta(), p.sigma2(), dt, levels, |l, av, _, _| {
-                nu[l] = 0.5 * av;
-            });
+            dyadic::<false>(process, dt, levels, |l, av, _, _| nu[l] = 0.5 * av);
             Ok(nu)
         }
         _ => (0..levels)
@@ -229,14 +220,8 @@ fn closed_wv_and_jacobian(process: &Process, dt: f64, nu: &mut [f64], jacobian: 
         jacobian[0][l] = 0.5 * d0;
         jacobian[1][l] = 0.5 * d1;
     };
-    match process {
-        Process::Ar1(p) => {
-            return closed::ar1_dyadic::<true>(p.phi(), p.sigma2(), levels, &mut store);
-        }
-        Process::GaussMarkov(p) => {
-            return closed::gm_dyadic::<true>(p.beta(), p.sigma2(), dt, levels, &mut store);
-        }
-        _ => {}
+    if dyadic::<true>(process, dt, levels, &mut store) {
+        return;
     }
     for (l, value) in nu.iter_mut().enumerate() {
         if let Some((av, d)) = closed_av(process, 1usize << l, dt) {
@@ -246,6 +231,25 @@ fn closed_wv_and_jacobian(process: &Process, dt: f64, nu: &mut [f64], jacobian: 
             }
         }
     }
+}
+
+/// AR1 and GM at m = 2^l, l = 0..`levels`, in one pass ([`closed::ar1_dyadic`],
+/// [`closed::gm_dyadic`]): `f(l, AV, ∂/∂θ₀, ∂/∂θ₁)`; false (nothing called) for any other
+/// process.
+fn dyadic<const DERIVATIVE: bool>(
+    process: &Process,
+    dt: f64,
+    levels: usize,
+    f: impl FnMut(usize, f64, f64, f64),
+) -> bool {
+    match process {
+        Process::Ar1(p) => closed::ar1_dyadic::<DERIVATIVE>(p.phi(), p.sigma2(), levels, f),
+        Process::GaussMarkov(p) => {
+            closed::gm_dyadic::<DERIVATIVE>(p.beta(), p.sigma2(), dt, levels, f);
+        }
+        _ => return false,
+    }
+    true
 }
 
 /// [`model_wv`] and [`model_wv_jacobian`] together: each closed form is evaluated once per
